@@ -1,0 +1,51 @@
+# sonomap map --config config/example.yaml <dataset> -o <dir>
+# Every key with its default. Flags given on the command line override the file.
+# Keys are checked: an unknown key, a wrong type or an out-of-range value is an error
+# naming the line. See docs/config.md.
+
+input:
+  frames: ":"          # A:B, frames A (inclusive) to B (exclusive); either side may be empty
+  stride_px: 1         # keep every K-th pixel in x and y
+  min_depth_m: 0.1     # depth outside [min, max] is dropped
+  max_depth_m: 4.0
+
+map:
+  resolution_m: 0.05   # voxel edge
+  max_range_m: -1      # rays longer than this only clear space; <= 0: no limit
+  threads: 2           # ray-casting threads
+  exact_rays: false    # true: one free-space ray per point, OctoMap's result voxel for voxel
+  max_memory_mib: 0    # stop with an error when the map grows beyond this; 0: no limit
+  extent_m: []         # [min_x, min_y, min_z, max_x, max_y, max_z]: points outside stop the run
+
+perception:
+  enabled: true        # false: geometry and color only
+  model: ""            # name (sonomap models list) or .onnx/.json path; "": default if installed
+  cnn_threads: 1       # OpenCV DNN threads
+  image_width_px: 320  # image rebuilt from the cloud (paper eq. 1), segmented and refined
+  image_height_px: 240
+  crf: true            # dense CRF after the CNN
+  crf_mode: rgb        # rgb (Kraehenbuehl & Koltun) or lab (Bell et al. 2015)
+  crf_iterations: 5
+
+realtime:
+  enabled: false       # true: geometry every frame, segmentation of keyframes in a worker
+  sensor_rate_hz: 30   # replay rate; 0: as fast as possible
+  keyframe_interval: 10         # a keyframe at least every N frames (0: pose rule only)
+  keyframe_translation_m: 0.3   # ... or after the sensor moved this far
+  keyframe_rotation_deg: 20     # ... or turned this much
+  queue_capacity: 4    # frames waiting for geometry; when full, the oldest is dropped
+
+output:
+  ply: true            # map.ply (RGB), map_material.ply
+  octomap: true        # map.ot, map_material.ot (ColorOcTree)
+  mesh: glb            # surface mesh with materials: none, glb, gltf, obj
+  acoustics: true      # acoustics.json (areas, volume, RT60 per band)
+  render_map: true     # map_color.png, map_material.png
+  render_frames: []    # frame panels (image, CNN, CRF) for these frame indices
+  render_width_px: 1280
+  render_height_px: 960
+  view_azimuth_deg: -60
+  view_elevation_deg: 55
+
+checkpoint:
+  every_frames: 50     # checkpoint.smap every N frames (resume with --resume); 0: never

@@ -1,0 +1,94 @@
+#pragma once
+// Every option of a `sonomap map` run, with defaults, readable from YAML (docs/config.md,
+// config/example.yaml). Precedence in the CLI: defaults < --config file < flags given.
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "sonomap/core/error.hpp"
+
+namespace sonomap::pipeline {
+
+enum class CrfMode { kRgb, kLab };
+enum class MeshFormat { kNone, kGlb, kGltf, kObj };
+
+struct MapConfig {
+  struct Input {
+    std::string frames = ":";  ///< "A:B", A inclusive, B exclusive, either side may be empty
+    int stride_px = 1;         ///< keep every K-th pixel in x and y
+    double min_depth_m = 0.1;
+    double max_depth_m = 4.0;
+  } input;
+
+  struct Map {
+    double resolution_m = 0.05;
+    double max_range_m = -1.0;    ///< rays longer than this only clear space; <= 0: off
+    int threads = 2;              ///< ray-casting threads
+    bool exact_rays = false;      ///< one free-space ray per point (OctoMap's result exactly)
+    double max_memory_mib = 0.0;  ///< stop with an error when the map grows beyond; 0: no limit
+    /// Points outside this world-frame box (min x y z, max x y z, metres) stop the run; empty:
+    /// no limit.
+    std::vector<double> extent_m;
+  } map;
+
+  struct Perception {
+    bool enabled = true;       ///< false: geometry and color only
+    std::string model;         ///< name or .onnx/.json path; empty: the default model if installed
+    int cnn_threads = 1;       ///< OpenCV DNN threads
+    int image_width_px = 320;  ///< size of the image rebuilt from the cloud (paper eq. 1)
+    int image_height_px = 240;
+    bool crf = true;
+    CrfMode crf_mode = CrfMode::kRgb;
+    int crf_iterations = 5;
+  } perception;
+
+  struct Realtime {
+    bool enabled = false;
+    double sensor_rate_hz = 30.0;  ///< replay rate of the dataset; 0: as fast as possible
+    int keyframe_interval = 10;    ///< a keyframe at least every N frames (0: pose rule only)
+    double keyframe_translation_m = 0.3;  ///< ... or when the sensor moved this far
+    double keyframe_rotation_deg = 20.0;  ///< ... or turned this much since the last keyframe
+    int queue_capacity = 4;               ///< frames waiting for geometry; older ones are dropped
+  } realtime;
+
+  struct Output {
+    bool ply = true;
+    bool octomap = true;
+    MeshFormat mesh = MeshFormat::kGlb;
+    bool acoustics = true;                   ///< acoustics.json
+    bool render_map = true;                  ///< map_color.png, map_material.png
+    std::vector<std::size_t> render_frames;  ///< frame panels (image, CNN, CRF) for these frames
+    int render_width_px = 1280;
+    int render_height_px = 960;
+    double view_azimuth_deg = -60.0;
+    double view_elevation_deg = 55.0;
+  } output;
+
+  struct Checkpoint {
+    int every_frames = 50;  ///< write checkpoint.smap every N frames; 0: never
+  } checkpoint;
+
+  /// Range and consistency checks; the message names the key ("map.resolution_m: ...").
+  [[nodiscard]] Status validate() const;
+};
+
+/// Parses YAML text. Unknown keys, wrong types and out-of-range values are errors naming
+/// `source_name`, the line and column, and the key.
+[[nodiscard]] Expected<MapConfig> parseMapConfig(std::string_view yaml_text,
+                                                 const std::string& source_name);
+
+/// Reads and parses a YAML file.
+[[nodiscard]] Expected<MapConfig> loadMapConfig(const std::filesystem::path& path);
+
+/// The config as YAML (every key), which parseMapConfig reads back to an equal config.
+[[nodiscard]] std::string mapConfigToYaml(const MapConfig& config);
+
+[[nodiscard]] std::string_view toString(CrfMode mode);
+[[nodiscard]] std::string_view toString(MeshFormat format);
+[[nodiscard]] Expected<CrfMode> parseCrfMode(std::string_view text);
+[[nodiscard]] Expected<MeshFormat> parseMeshFormat(std::string_view text);
+
+}  // namespace sonomap::pipeline

@@ -1,0 +1,207 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "sonomap/pipeline/map_config.hpp"
+
+namespace sonomap::pipeline {
+namespace {
+
+Expected<MapConfig> parse(std::string_view text) { return parseMapConfig(text, "test.yaml"); }
+
+std::string errorOf(std::string_view text) {
+  auto c = parse(text);
+  EXPECT_FALSE(static_cast<bool>(c)) << text;
+  return c ? std::string() : c.error().message;
+}
+
+TEST(MapConfig, EmptyTextGivesDefaults) {
+  auto c = parse("");
+  ASSERT_TRUE(c) << c.error().message;
+  const MapConfig d;
+  EXPECT_EQ(c->map.resolution_m, d.map.resolution_m);
+  EXPECT_EQ(c->perception.image_width_px, 320);
+  EXPECT_EQ(c->perception.image_height_px, 240);
+  EXPECT_FALSE(c->realtime.enabled);
+  EXPECT_EQ(c->output.mesh, MeshFormat::kGlb);
+  EXPECT_TRUE(d.validate());
+}
+
+TEST(MapConfig, ReadsEverySection) {
+  auto c = parse(R"(
+input:
+  frames: "10:20"
+  stride_px: 2
+  min_depth_m: 0.2
+  max_depth_m: 3.5
+map:
+  resolution_m: 0.02
+  max_range_m: 3
+  threads: 1
+  exact_rays: true
+  max_memory_mib: 512
+  extent_m: [-5, -5, -1, 5, 5, 3]
+perception:
+  enabled: false
+  model: ade32_scores
+  cnn_threads: 2
+  image_width_px: 640
+  image_height_px: 480
+  crf: false
+  crf_mode: lab
+  crf_iterations: 3
+realtime:
+  enabled: true
+  sensor_rate_hz: 15
+  keyframe_interval: 5
+  keyframe_translation_m: 0.5
+  keyframe_rotation_deg: 30
+  queue_capacity: 8
+output:
+  ply: false
+  octomap: false
+  mesh: obj
+  acoustics: false
+  render_map: false
+  render_frames: [0, 7]
+  render_width_px: 640
+  render_height_px: 480
+  view_azimuth_deg: 30
+  view_elevation_deg: 45
+checkpoint:
+  every_frames: 0
+)");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->input.frames, "10:20");
+  EXPECT_EQ(c->input.stride_px, 2);
+  EXPECT_DOUBLE_EQ(c->input.min_depth_m, 0.2);
+  EXPECT_DOUBLE_EQ(c->input.max_depth_m, 3.5);
+  EXPECT_DOUBLE_EQ(c->map.resolution_m, 0.02);
+  EXPECT_DOUBLE_EQ(c->map.max_range_m, 3.0);
+  EXPECT_EQ(c->map.threads, 1);
+  EXPECT_TRUE(c->map.exact_rays);
+  EXPECT_DOUBLE_EQ(c->map.max_memory_mib, 512.0);
+  EXPECT_EQ(c->map.extent_m, (std::vector<double>{-5, -5, -1, 5, 5, 3}));
+  EXPECT_FALSE(c->perception.enabled);
+  EXPECT_EQ(c->perception.model, "ade32_scores");
+  EXPECT_EQ(c->perception.cnn_threads, 2);
+  EXPECT_EQ(c->perception.image_width_px, 640);
+  EXPECT_EQ(c->perception.image_height_px, 480);
+  EXPECT_FALSE(c->perception.crf);
+  EXPECT_EQ(c->perception.crf_mode, CrfMode::kLab);
+  EXPECT_EQ(c->perception.crf_iterations, 3);
+  EXPECT_TRUE(c->realtime.enabled);
+  EXPECT_DOUBLE_EQ(c->realtime.sensor_rate_hz, 15.0);
+  EXPECT_EQ(c->realtime.keyframe_interval, 5);
+  EXPECT_DOUBLE_EQ(c->realtime.keyframe_translation_m, 0.5);
+  EXPECT_DOUBLE_EQ(c->realtime.keyframe_rotation_deg, 30.0);
+  EXPECT_EQ(c->realtime.queue_capacity, 8);
+  EXPECT_FALSE(c->output.ply);
+  EXPECT_FALSE(c->output.octomap);
+  EXPECT_EQ(c->output.mesh, MeshFormat::kObj);
+  EXPECT_FALSE(c->output.acoustics);
+  EXPECT_FALSE(c->output.render_map);
+  EXPECT_EQ(c->output.render_frames, (std::vector<std::size_t>{0, 7}));
+  EXPECT_EQ(c->output.render_width_px, 640);
+  EXPECT_EQ(c->output.render_height_px, 480);
+  EXPECT_DOUBLE_EQ(c->output.view_azimuth_deg, 30.0);
+  EXPECT_DOUBLE_EQ(c->output.view_elevation_deg, 45.0);
+  EXPECT_EQ(c->checkpoint.every_frames, 0);
+}
+
+TEST(MapConfig, YamlRoundTripIsExact) {
+  MapConfig c;
+  c.map.resolution_m = 0.1 + 0.2;  // not exactly representable in short decimal
+  c.map.extent_m = {-1.5, -2, -0.25, 3, 4, 2.5};
+  c.perception.model = "my model.onnx";
+  c.perception.crf_mode = CrfMode::kLab;
+  c.output.mesh = MeshFormat::kNone;
+  c.output.render_frames = {3, 1, 4};
+  c.realtime.enabled = true;
+  c.input.frames = "5:";
+  const std::string yaml = mapConfigToYaml(c);
+  auto back = parse(yaml);
+  ASSERT_TRUE(back) << back.error().message << "\n" << yaml;
+  EXPECT_EQ(mapConfigToYaml(*back), yaml);
+  EXPECT_EQ(back->map.resolution_m, c.map.resolution_m);
+  EXPECT_EQ(back->map.extent_m, c.map.extent_m);
+  EXPECT_EQ(back->perception.model, c.perception.model);
+  EXPECT_EQ(back->output.render_frames, c.output.render_frames);
+  EXPECT_EQ(back->input.frames, "5:");
+}
+
+TEST(MapConfig, UnknownKeyNamesLineAndKnownKeys) {
+  const std::string e = errorOf("map:\n  resolution_m: 0.05\n  resolutoin: 0.1\n");
+  EXPECT_NE(e.find("test.yaml:3:3"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key 'map.resolutoin'"), std::string::npos) << e;
+  EXPECT_NE(e.find("resolution_m"), std::string::npos) << e;
+}
+
+TEST(MapConfig, UnknownSectionIsAnError) {
+  const std::string e = errorOf("mapping:\n  resolution_m: 0.05\n");
+  EXPECT_NE(e.find("test.yaml:1:1: unknown section 'mapping'"), std::string::npos) << e;
+}
+
+TEST(MapConfig, WrongTypesNameKeyAndValue) {
+  std::string e = errorOf("map:\n  resolution_m: fine\n");
+  EXPECT_NE(e.find("test.yaml:2:17: map.resolution_m: expected a number, got 'fine'"),
+            std::string::npos)
+      << e;
+  e = errorOf("map:\n  threads: 1.5\n");
+  EXPECT_NE(e.find("map.threads: expected an integer, got '1.5'"), std::string::npos) << e;
+  e = errorOf("map:\n  exact_rays: maybe\n");
+  EXPECT_NE(e.find("map.exact_rays: expected true or false"), std::string::npos) << e;
+  e = errorOf("map:\n  resolution_m: [1, 2]\n");
+  EXPECT_NE(e.find("expected a number, got a list"), std::string::npos) << e;
+  e = errorOf("map:\n  resolution_m: .nan\n");
+  EXPECT_NE(e.find("expected a finite number"), std::string::npos) << e;
+  e = errorOf("perception:\n  crf_mode: hsv\n");
+  EXPECT_NE(e.find("CRF mode 'hsv' is not one of: rgb, lab"), std::string::npos) << e;
+  e = errorOf("output:\n  render_frames: [1, -2]\n");
+  EXPECT_NE(e.find("frame index -2 is negative"), std::string::npos) << e;
+  e = errorOf("map: 3\n");
+  EXPECT_NE(e.find("'map' must be a map of keys"), std::string::npos) << e;
+  e = errorOf("- 1\n- 2\n");
+  EXPECT_NE(e.find("the config must be a map of sections"), std::string::npos) << e;
+}
+
+TEST(MapConfig, OutOfRangeValuesAreRejected) {
+  EXPECT_NE(errorOf("map:\n  resolution_m: 0\n").find("map.resolution_m = 0: must be in"),
+            std::string::npos);
+  EXPECT_NE(errorOf("map:\n  threads: 0\n").find("map.threads"), std::string::npos);
+  EXPECT_NE(errorOf("input:\n  min_depth_m: 2\n  max_depth_m: 1\n").find("input.max_depth_m"),
+            std::string::npos);
+  EXPECT_NE(errorOf("map:\n  extent_m: [0, 0, 0, 1, 1]\n").find("expected 6 numbers"),
+            std::string::npos);
+  EXPECT_NE(errorOf("map:\n  extent_m: [0, 0, 0, 1, -1, 1]\n").find("on axis y"),
+            std::string::npos);
+  EXPECT_NE(errorOf("realtime:\n  enabled: true\n  keyframe_interval: 0\n"
+                    "  keyframe_translation_m: 0\n  keyframe_rotation_deg: 0\n")
+                .find("no frame would ever be segmented"),
+            std::string::npos);
+}
+
+TEST(MapConfig, MalformedYamlNamesThePosition) {
+  const std::string e = errorOf("map:\n  resolution_m: [0.05\n");
+  EXPECT_NE(e.find("test.yaml:"), std::string::npos) << e;
+  EXPECT_NE(e.find("invalid YAML"), std::string::npos) << e;
+}
+
+TEST(MapConfig, LoadNamesMissingFile) {
+  auto c = loadMapConfig("/nonexistent/dir/config.yaml");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.error().message, "/nonexistent/dir/config.yaml: cannot open config file");
+}
+
+TEST(MapConfig, ExampleConfigInTheRepositoryParses) {
+  const std::filesystem::path example =
+      std::filesystem::path(SONOMAP_SOURCE_DIR) / "config" / "example.yaml";
+  auto c = loadMapConfig(example);
+  ASSERT_TRUE(c) << c.error().message;
+  // The example documents the defaults: it must not drift from them.
+  EXPECT_EQ(mapConfigToYaml(*c), mapConfigToYaml(MapConfig{}));
+}
+
+}  // namespace
+}  // namespace sonomap::pipeline
