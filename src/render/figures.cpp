@@ -1,0 +1,130 @@
+#include "sonomap/render/figures.hpp"
+
+#include <cmath>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "sonomap/map/voxel_map.hpp"
+#include "sonomap/perception/label_image.hpp"
+
+namespace sonomap::render {
+
+namespace {
+
+std::string defaultMapCaption(const map::VoxelMap& map, const MapFigureOptions& options,
+                              const MapViewStats& stats) {
+  std::string caption =
+      fmt::format("{} map, {:g} cm voxels, {} voxels shown",
+                  options.view.mode == MapColoring::kMaterial ? "Material" : "Color",
+                  map.resolution_m() * 100.0, stats.drawn_voxels);
+  std::vector<std::string> hidden;
+  for (const std::uint8_t c : options.view.hide_categories) hidden.emplace_back(categoryName(c));
+  if (!hidden.empty()) {
+    caption += fmt::format("; hidden: {}", fmt::join(hidden, ", "));
+    if (hidden.size() == 1 && hidden.front() == "ceiling") caption += " (cut away to see inside)";
+  }
+  if (!std::isnan(options.view.hide_above_m)) {
+    caption += fmt::format("; voxels above {:.2f} m hidden", options.view.hide_above_m);
+  }
+  if (stats.hidden_voxels > 0) caption += fmt::format(" ({} voxels)", stats.hidden_voxels);
+  return caption;
+}
+
+/// Labels at image size (nearest-neighbour if the segmentation has another size).
+Image<std::uint8_t> labelsAt(const perception::CategorySegmentation& seg, int width, int height) {
+  if (seg.labels.width() == width && seg.labels.height() == height) return seg.labels;
+  return perception::resizeLabelsNearest(seg.labels, seg.labels.width(), seg.labels.height(), width,
+                                         height);
+}
+
+/// A panel with its label in a bar above it.
+Image<Rgb8> labelled(const Image<Rgb8>& panel, const std::string& label, double scale) {
+  return addCaption(panel, {label}, true, scale);
+}
+
+}  // namespace
+
+Expected<Image<Rgb8>> renderMapFigure(const map::VoxelMap& map, const Camera& camera,
+                                      const MapFigureOptions& options) {
+  auto render = renderMapView(map, camera, options.view);
+  if (!render) return render.error();
+  Image<Rgb8> image = std::move(render->image);
+  const MapViewStats& stats = render->stats;
+  if (options.legend && options.view.mode == MapColoring::kMaterial) {
+    const Legend legend = renderLegend(categoryLegendEntries(
+        stats.category_voxels, options.percentages, options.view.unknown_color));
+    paste(image, legend.image, 16, 16);
+  }
+  if (!options.show_caption) return image;
+  const std::string caption =
+      options.caption.empty() ? defaultMapCaption(map, options, stats) : options.caption;
+  return addCaption(image, {caption}, false);
+}
+
+Expected<Image<Rgb8>> renderFramePanels(const perception::ProjectedImage& image,
+                                        const perception::CategorySegmentation* before_crf,
+                                        const perception::CategorySegmentation& after_crf,
+                                        const FramePanelOptions& options) {
+  if (image.color.empty()) return makeError("frame panels: the projected image is empty");
+  if (after_crf.labels.empty() || (before_crf && before_crf->labels.empty())) {
+    return makeError("frame panels: a segmentation is empty");
+  }
+  const int w = image.width();
+  const int h = image.height();
+  const double scale = options.text_scale;
+
+  std::vector<Image<Rgb8>> panels;
+  panels.push_back(labelled(image.color, options.image_label, scale));
+  std::array<std::size_t, kNumCategories + 1> counts{};
+  std::array<bool, kNumCategories + 1> present{};
+  const auto addSegmentation = [&](const perception::CategorySegmentation& seg,
+                                   const std::string& label, bool count) {
+    const Image<std::uint8_t> labels = labelsAt(seg, w, h);
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      const std::size_t bin = labels[i] < kNumCategories ? labels[i] : kNumCategories;
+      present[bin] = true;
+      if (count) ++counts[bin];
+    }
+    panels.push_back(labelled(perception::colorizeCategories(labels), label, scale));
+  };
+  if (before_crf) addSegmentation(*before_crf, options.before_label, false);
+  addSegmentation(after_crf, options.after_label, true);
+
+  // Categories seen in either segmentation; shares are those of the final one.
+  std::array<std::size_t, kNumCategories + 1> legend_counts{};
+  for (std::size_t i = 0; i < counts.size(); ++i)
+    legend_counts[i] = present[i] ? std::max<std::size_t>(counts[i], 1) : 0;
+  std::vector<LegendEntry> entries = categoryLegendEntries(legend_counts, false, kUnknownColor);
+  if (options.percentages) {
+    std::size_t total = 0;
+    for (const std::size_t c : counts) total += c;
+    for (auto& e : entries) {
+      const std::size_t bin = e.category < kNumCategories ? e.category : kNumCategories;
+      e.text += fmt::format(" {:.1f}%", 100.0 * static_cast<double>(counts[bin]) /
+                                            static_cast<double>(std::max<std::size_t>(total, 1)));
+    }
+  }
+  LegendStyle style;
+  style.horizontal = true;
+  style.title = "Categories";
+  style.text_scale = scale * 0.9;
+  const Legend legend = renderLegend(entries, style);
+
+  std::vector<const Image<Rgb8>*> row;
+  for (const auto& p : panels) row.push_back(&p);
+  Image<Rgb8> figure = hconcat(row, 8);
+  const Image<Rgb8>* legend_image = &legend.image;
+  // A legend wider than the panels is kept whole: the figure grows.
+  Image<Rgb8> padded_legend;
+  if (legend.image.width() < figure.width()) {
+    padded_legend = Image<Rgb8>(figure.width(), legend.image.height(), {255, 255, 255});
+    paste(padded_legend, legend.image, (figure.width() - legend.image.width()) / 2, 0);
+    legend_image = &padded_legend;
+  }
+  figure = vconcat({&figure, legend_image}, 8);
+  if (!options.title.empty()) figure = addCaption(figure, {options.title}, true, scale * 1.1);
+  return figure;
+}
+
+}  // namespace sonomap::render

@@ -1,0 +1,310 @@
+// Map views, cameras, legends, frame panels and PNG writing of the render module.
+
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "sonomap/core/category.hpp"
+#include "sonomap/map/voxel_map.hpp"
+#include "sonomap/render/annotate.hpp"
+#include "sonomap/render/camera.hpp"
+#include "sonomap/render/figures.hpp"
+#include "sonomap/render/map_view.hpp"
+
+namespace sonomap::render {
+namespace {
+
+constexpr double kRes = 0.1;
+
+void addVoxel(map::VoxelMap& m, const map::VoxelKey& key, std::uint8_t category,
+              Rgb8 color = {10, 200, 30}) {
+  m.setLogOdds(key, 2.0f);
+  m.addObservation(key, &color, category);
+}
+
+/// A wall of wall-category voxels in the plane y = key 0, x keys -5..5, z keys 0..9.
+map::VoxelMap wallMap() {
+  map::VoxelMap m(map::MapOptions{kRes, {}});
+  for (int x = -5; x <= 5; ++x) {
+    for (int z = 0; z < 10; ++z) addVoxel(m, {x, 0, z}, 0);
+  }
+  return m;
+}
+
+/// Camera on the -y side of the wall, looking at the center of voxel key (0, 0, 5).
+Camera frontCamera(double distance = 3.0) {
+  Camera c;
+  c.target_W = Eigen::Vector3d(0.05, 0.05, 0.55);
+  c.eye_W = c.target_W - Eigen::Vector3d(0.0, distance, 0.0);
+  c.up_W = Eigen::Vector3d::UnitZ();
+  c.width_px = 160;
+  c.height_px = 120;
+  c.vertical_fov_deg = 40.0;
+  return c;
+}
+
+MapViewOptions flat(MapColoring mode = MapColoring::kMaterial) {
+  MapViewOptions o;
+  o.mode = mode;
+  o.shading = false;
+  return o;
+}
+
+TEST(RenderMapView, SingleWallHasItsMaterialColorAtTheCenterAndBackgroundAround) {
+  const map::VoxelMap m = wallMap();
+  const auto r = renderMapView(m, frontCamera(), flat());
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->image(80, 60), categoryColor(0));
+  EXPECT_EQ(r->category(80, 60), 0);
+  EXPECT_EQ(r->image(1, 1), (Rgb8{255, 255, 255}));
+  EXPECT_EQ(r->covered(1, 1), 0);
+  EXPECT_EQ(r->stats.drawn_voxels, 110u);
+  EXPECT_EQ(r->stats.category_voxels[0], 110u);
+  // Only the 110 faces toward the camera are drawn (plus none of the hidden inner ones).
+  EXPECT_EQ(r->stats.faces, 110u);
+
+  // The wall spans 1.1 m x 1.0 m at 3 m: its projected extent matches the pinhole model.
+  const double focal = 60.0 / std::tan(20.0 * M_PI / 180.0);
+  const double half_w = focal * 0.55 / 3.0;  // wall x from -0.5 to 0.6, centered at 0.05
+  int covered_row = 0;
+  for (int x = 0; x < 160; ++x) covered_row += r->covered(x, 60);
+  EXPECT_NEAR(covered_row, 2.0 * half_w, 2.0);
+}
+
+TEST(RenderMapView, ShadingScalesTheColorWithinBounds) {
+  const map::VoxelMap m = wallMap();
+  MapViewOptions o;  // shading on
+  const auto r = renderMapView(m, frontCamera(), o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  // Face normal toward the camera: n_C = (0, 0, -1); shade = ambient + (1 - ambient) * n.L.
+  const double lambert = std::max(0.0, -o.light_C.normalized().z());
+  const double s = o.ambient + (1.0 - o.ambient) * lambert;
+  const Rgb8 c = categoryColor(0);
+  const Rgb8 p = r->image(80, 60);
+  EXPECT_NEAR(p.r, c.r * s, 1.0);
+  EXPECT_NEAR(p.g, c.g * s, 1.0);
+  EXPECT_NEAR(p.b, c.b * s, 1.0);
+}
+
+TEST(RenderMapView, ColorModeUsesTheVoxelColor) {
+  const map::VoxelMap m = wallMap();
+  const auto r = renderMapView(m, frontCamera(), flat(MapColoring::kColor));
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->image(80, 60), (Rgb8{10, 200, 30}));
+}
+
+TEST(RenderMapView, NearVoxelOccludesFarOne) {
+  map::VoxelMap m = wallMap();
+  addVoxel(m, {0, -10, 5}, static_cast<std::uint8_t>(Category::kChair));  // 1 m in front
+  // Added after the wall, and also before it in a second map: the order must not matter.
+  map::VoxelMap m2(map::MapOptions{kRes, {}});
+  addVoxel(m2, {0, -10, 5}, static_cast<std::uint8_t>(Category::kChair));
+  for (int x = -5; x <= 5; ++x) {
+    for (int z = 0; z < 10; ++z) addVoxel(m2, {x, 0, z}, 0);
+  }
+  for (const auto* map : {&m, &m2}) {
+    const auto r = renderMapView(*map, frontCamera(), flat());
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_EQ(r->image(80, 60), categoryColor(7));
+    EXPECT_EQ(r->image(80 + 30, 60), categoryColor(0));  // the wall beside the chair voxel
+  }
+}
+
+TEST(RenderMapView, CeilingIsHiddenByDefaultAndHeightCutWorks) {
+  map::VoxelMap m(map::MapOptions{kRes, {}});
+  for (int x = 0; x < 10; ++x) {
+    for (int y = 0; y < 10; ++y) {
+      addVoxel(m, {x, y, 0}, static_cast<std::uint8_t>(Category::kFloor));
+      addVoxel(m, {x, y, 20}, static_cast<std::uint8_t>(Category::kCeiling));
+    }
+  }
+  Camera top = orbitCamera({0.5, 0.5, 1.0}, OrbitView{-90.0, 90.0, 5.0}, 100, 100, 30.0);
+  MapViewOptions o = flat();
+  auto r = renderMapView(m, top, o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->image(50, 50), categoryColor(1));
+  EXPECT_EQ(r->stats.hidden_voxels, 100u);
+
+  o.hide_categories.clear();
+  r = renderMapView(m, top, o);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->image(50, 50), categoryColor(2));
+
+  o.hide_above_m = 1.0;  // ceiling centers are at z = 2.05
+  r = renderMapView(m, top, o);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->image(50, 50), categoryColor(1));
+}
+
+TEST(RenderMapView, UnknownMaterialIsGrey) {
+  map::VoxelMap m(map::MapOptions{kRes, {}});
+  m.setLogOdds({0, 0, 5}, 2.0f);  // occupied, never labelled
+  const auto r = renderMapView(m, frontCamera(), flat());
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->image(80, 60), (Rgb8{128, 128, 128}));
+  EXPECT_EQ(r->stats.category_voxels[kNumCategories], 1u);
+}
+
+TEST(RenderCamera, DefaultCameraFramesEveryVoxel) {
+  map::VoxelMap m(map::MapOptions{0.05, {}});
+  for (int x = 0; x < 120; x += 3) {
+    for (int y = 0; y < 60; y += 3) {
+      addVoxel(m, {x, y, 0}, 1);
+      if (x % 9 == 0) addVoxel(m, {x, y, 40}, 5);
+    }
+  }
+  for (const double az : {-60.0, 0.0, 45.0, 180.0}) {
+    for (const double el : {20.0, 55.0, 90.0}) {
+      const auto cam = defaultMapCamera(m, 320, 240, az, el);
+      ASSERT_TRUE(cam.ok()) << cam.error().message;
+      const auto frame = cameraFrame(*cam);
+      ASSERT_TRUE(frame.ok());
+      double min_x = 1e9, max_x = -1e9, min_y = 1e9, max_y = -1e9;
+      m.forEachOccupied([&](const map::VoxelView& v) {
+        for (int i = 0; i < 8; ++i) {
+          const Eigen::Vector3d p =
+              m.centerOf(v.key) +
+              0.025 * Eigen::Vector3d((i & 1) ? 1 : -1, (i & 2) ? 1 : -1, (i & 4) ? 1 : -1);
+          const auto px = frame->project(p);
+          ASSERT_TRUE(px.has_value());
+          min_x = std::min(min_x, px->x());
+          max_x = std::max(max_x, px->x());
+          min_y = std::min(min_y, px->y());
+          max_y = std::max(max_y, px->y());
+        }
+      });
+      EXPECT_GE(min_x, 0.0) << az << " " << el;
+      EXPECT_LE(max_x, 320.0) << az << " " << el;
+      EXPECT_GE(min_y, 0.0) << az << " " << el;
+      EXPECT_LE(max_y, 240.0) << az << " " << el;
+      // Not tiny: the map fills most of the image in at least one direction.
+      EXPECT_TRUE(max_x - min_x > 0.6 * 320 || max_y - min_y > 0.6 * 240) << az << " " << el;
+    }
+  }
+}
+
+TEST(RenderCamera, BadCamerasAreClearErrors) {
+  Camera c = frontCamera();
+  c.eye_W = c.target_W;
+  EXPECT_NE(c.validate().error().message.find("same point"), std::string::npos);
+  c = frontCamera();
+  c.vertical_fov_deg = 0.0;
+  EXPECT_NE(c.validate().error().message.find("field of view"), std::string::npos);
+  c = frontCamera();
+  c.width_px = 0;
+  EXPECT_NE(c.validate().error().message.find("image size"), std::string::npos);
+  c = frontCamera();
+  c.up_W = Eigen::Vector3d::UnitY();
+  EXPECT_NE(c.validate().error().message.find("parallel"), std::string::npos);
+  c = frontCamera();
+  c.eye_W.x() = std::nan("");
+  EXPECT_FALSE(c.validate().ok());
+
+  const map::VoxelMap m = wallMap();
+  c = frontCamera();
+  c.vertical_fov_deg = 180.0;
+  EXPECT_FALSE(renderMapView(m, c).ok());
+  EXPECT_FALSE(defaultMapCamera(m, 0, 100).ok());
+  EXPECT_FALSE(defaultMapCamera(map::VoxelMap{}, 100, 100).ok());
+  MapViewOptions bad;
+  bad.ambient = 2.0f;
+  EXPECT_FALSE(renderMapView(m, frontCamera(), bad).ok());
+}
+
+TEST(RenderLegend, OnlyPresentCategoriesWithTheirColors) {
+  std::array<std::size_t, kNumCategories + 1> counts{};
+  counts[0] = 30;
+  counts[4] = 10;
+  counts[kNumCategories] = 10;
+  const auto entries = categoryLegendEntries(counts);
+  ASSERT_EQ(entries.size(), 3u);
+  EXPECT_EQ(entries[0].text, "wall (concrete)  60.0%");
+  EXPECT_EQ(entries[1].text, "door (wood panel)  20.0%");
+  EXPECT_EQ(entries[2].category, kUnknownLabel);
+  for (const bool horizontal : {false, true}) {
+    LegendStyle style;
+    style.horizontal = horizontal;
+    const Legend legend = renderLegend(entries, style);
+    ASSERT_EQ(legend.swatches.size(), 3u);
+    for (std::size_t i = 0; i < 3; ++i) {
+      const PixelRect& s = legend.swatches[i];
+      ASSERT_LE(s.x + s.width, legend.image.width());
+      ASSERT_LE(s.y + s.height, legend.image.height());
+      EXPECT_EQ(legend.image(s.x + s.width / 2, s.y + s.height / 2), entries[i].color);
+    }
+  }
+}
+
+TEST(RenderFigure, MaterialFigureHasLegendAndCaption) {
+  const map::VoxelMap m = wallMap();
+  MapFigureOptions o;
+  o.view = flat();
+  const auto fig = renderMapFigure(m, frontCamera(), o);
+  ASSERT_TRUE(fig.ok()) << fig.error().message;
+  EXPECT_EQ(fig->width(), 160);
+  EXPECT_GT(fig->height(), 120);  // caption bar below
+}
+
+TEST(RenderPng, RoundTripsThroughImread) {
+  Image<Rgb8> image(7, 5);
+  for (int y = 0; y < 5; ++y) {
+    for (int x = 0; x < 7; ++x) {
+      image(x, y) = Rgb8{static_cast<std::uint8_t>(30 * x), static_cast<std::uint8_t>(40 * y), 200};
+    }
+  }
+  const auto dir = std::filesystem::temp_directory_path() / "sonomap_render_test";
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "round.png";
+  ASSERT_TRUE(writePng(image, path).ok());
+  const cv::Mat bgr = cv::imread(path.string(), cv::IMREAD_COLOR);
+  ASSERT_EQ(bgr.cols, 7);
+  ASSERT_EQ(bgr.rows, 5);
+  for (int y = 0; y < 5; ++y) {
+    for (int x = 0; x < 7; ++x) {
+      const auto p = bgr.at<cv::Vec3b>(y, x);
+      EXPECT_EQ((Rgb8{p[2], p[1], p[0]}), image(x, y));
+    }
+  }
+  EXPECT_FALSE(writePng(Image<Rgb8>{}, dir / "empty.png").ok());
+  const Status s = writePng(image, dir / "no" / "such" / "dir.png");
+  EXPECT_FALSE(s.ok());
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RenderFramePanels, PanelsSideBySideWithLegend) {
+  perception::ProjectedImage image;
+  image.color = Image<Rgb8>(64, 48, {90, 90, 90});
+  perception::CategorySegmentation before;
+  before.labels = Image<std::uint8_t>(64, 48, kUnknownLabel);
+  for (int x = 0; x < 32; ++x) before.labels(x, 10) = 0;
+  perception::CategorySegmentation after;
+  after.labels = Image<std::uint8_t>(32, 24, 1);  // half size: resized
+  const auto fig = renderFramePanels(image, &before, after);
+  ASSERT_TRUE(fig.ok()) << fig.error().message;
+  EXPECT_GE(fig->width(), 3 * 64);
+  EXPECT_GT(fig->height(), 48);
+  const auto two = renderFramePanels(image, nullptr, after);
+  ASSERT_TRUE(two.ok());
+  EXPECT_LT(two->width(), fig->width());
+  perception::CategorySegmentation empty;
+  EXPECT_FALSE(renderFramePanels(image, nullptr, empty).ok());
+}
+
+TEST(RenderUpAxis, FromTheFloorPlane) {
+  map::VoxelMap m(map::MapOptions{kRes, {}});
+  for (int x = 0; x < 10; ++x) {
+    for (int z = 0; z < 10; ++z) {
+      addVoxel(m, {x, 20, z}, static_cast<std::uint8_t>(Category::kFloor));  // floor at y = 2.05
+      addVoxel(m, {x, 0, z}, 0);                                             // stuff above: -y
+    }
+  }
+  const auto up = estimateUpAxis(m);
+  ASSERT_TRUE(up.has_value());
+  EXPECT_NEAR(up->y(), -1.0, 1e-6);
+  EXPECT_FALSE(estimateUpAxis(wallMap()).has_value());
+}
+
+}  // namespace
+}  // namespace sonomap::render
