@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "scan_integrator.hpp"
+#include "sonomap/map/ray_traversal.hpp"
 
 namespace sonomap::map {
 
@@ -71,6 +72,24 @@ void VoxelMap::addObservation(const VoxelKey& key, const Rgb8* color, std::uint8
   VoxelAttributes& attributes = attributesFor(key);
   if (color != nullptr) attributes.addColor(*color);
   attributes.histogram.add(category);
+}
+
+std::size_t VoxelMap::addLabels(const Eigen::Vector3f& origin_W, const PointCloud& cloud_W,
+                                double max_range_m) {
+  if (cloud_W.categories.size() != cloud_W.points.size()) return 0;
+  std::size_t added = 0;
+  for (std::size_t i = 0; i < cloud_W.points.size(); ++i) {
+    const std::uint8_t category = cloud_W.categories[i];
+    const Eigen::Vector3f& p = cloud_W.points[i];
+    if (!p.allFinite()) continue;
+    // The same test integrateScan uses, so exactly its hit points get labels.
+    if (max_range_m > 0.0 && rayLength(origin_W, p) > max_range_m) continue;
+    const VoxelKey key = keyOf(p.cast<double>());
+    if (occupancyAt(key) == Occupancy::kUnknown) continue;
+    attributesFor(key).histogram.add(category);
+    ++added;
+  }
+  return added;
 }
 
 std::optional<MapBounds> VoxelMap::occupiedBounds() const {

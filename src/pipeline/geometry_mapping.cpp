@@ -1,5 +1,6 @@
 #include "sonomap/pipeline/geometry_mapping.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <future>
 
@@ -9,6 +10,24 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 }  // namespace
+
+CloudLabeler groundTruthLabeler() {
+  return [](const Frame& frame, PointCloud& cloud_S) -> Status {
+    if (frame.categories.empty()) {
+      return makeError("{}: frame {} has no ground-truth categories", frame.source, frame.index);
+    }
+    if (cloud_S.pixel_index.size() != cloud_S.points.size()) {
+      return makeError("{}: frame {}: the cloud has no pixel index", frame.source, frame.index);
+    }
+    const std::size_t pixels = frame.categories.size();
+    cloud_S.categories.resize(cloud_S.points.size());
+    for (std::size_t i = 0; i < cloud_S.points.size(); ++i) {
+      const std::uint32_t pixel = cloud_S.pixel_index[i];
+      cloud_S.categories[i] = pixel < pixels ? frame.categories.data()[pixel] : kUnknownLabel;
+    }
+    return {};
+  };
+}
 
 Expected<WorldScan> frameToWorldScan(const Frame& frame, const io::CloudOptions& options,
                                      const CloudLabeler& labeler) {
@@ -22,6 +41,41 @@ Expected<WorldScan> frameToWorldScan(const Frame& frame, const io::CloudOptions&
   scan.cloud_W = io::transformCloud(*cloud_S, frame.T_W_S);
   scan.origin_W = frame.T_W_S.translation().cast<float>();
   return scan;
+}
+
+Status checkExtent(const WorldScan& scan, const MapGuard& guard) {
+  if (!guard.extent_W) return {};
+  const Eigen::AlignedBox3d& box = *guard.extent_W;
+  const auto outside = [&box](const Eigen::Vector3f& p) { return !box.contains(p.cast<double>()); };
+  const auto describe = [&box](const Eigen::Vector3f& p) {
+    return fmt::format(
+        "({:.2f}, {:.2f}, {:.2f}) m lies outside the map extent [{:.2f}, {:.2f}, "
+        "{:.2f}] .. [{:.2f}, {:.2f}, {:.2f}] m (map.extent_m)",
+        p.x(), p.y(), p.z(), box.min().x(), box.min().y(), box.min().z(), box.max().x(),
+        box.max().y(), box.max().z());
+  };
+  if (outside(scan.origin_W)) {
+    return makeError("frame {}: the sensor origin {}", scan.frame_index, describe(scan.origin_W));
+  }
+  for (std::size_t i = 0; i < scan.cloud_W.points.size(); ++i) {
+    const Eigen::Vector3f& p = scan.cloud_W.points[i];
+    if (p.allFinite() && outside(p)) {
+      return makeError("frame {}: point {} at {}", scan.frame_index, i, describe(p));
+    }
+  }
+  return {};
+}
+
+Status checkMemory(const map::VoxelMap& map, const MapGuard& guard, std::size_t frame_index) {
+  if (guard.max_memory_bytes == 0) return {};
+  const std::size_t bytes = map.memoryBytes();
+  if (bytes <= guard.max_memory_bytes) return {};
+  constexpr double kMiB = 1024.0 * 1024.0;
+  return makeError(
+      "frame {}: the map uses {:.2f} MiB, above the limit of {:.2f} MiB (map.max_memory_mib); "
+      "use a coarser resolution, a max range, a map extent or a higher limit",
+      frame_index, static_cast<double>(bytes) / kMiB,
+      static_cast<double>(guard.max_memory_bytes) / kMiB);
 }
 
 Expected<FrameRange> clipRange(const FrameRange& range, std::size_t size) {
@@ -62,6 +116,10 @@ Expected<GeometryMappingStats> mapGeometry(const io::FrameSource& source, map::V
       if (next.valid()) next.wait();
       return scan.error();
     }
+    if (Status guarded = checkExtent(*scan, options.guard); !guarded) {
+      if (next.valid()) next.wait();
+      return guarded.error();
+    }
     const auto start = std::chrono::steady_clock::now();
     const map::ScanStats s = map.integrateScan(scan->origin_W, scan->cloud_W, options.integration);
     stats.integrate_s += secondsSince(start);
@@ -70,6 +128,15 @@ Expected<GeometryMappingStats> mapGeometry(const io::FrameSource& source, map::V
     stats.skipped_nonfinite += s.skipped_nonfinite;
     stats.invalid_depth += scan->cloud_stats.invalid_depth;
     stats.out_of_depth_range += scan->cloud_stats.out_of_range;
+    Status after = checkMemory(map, options.guard, scan->frame_index);
+    if (after && options.after_frame &&
+        stats.frames % std::max<std::size_t>(options.after_frame_every, 1) == 0) {
+      after = options.after_frame(position + 1, map);
+    }
+    if (!after) {
+      if (next.valid()) next.wait();
+      return after.error();
+    }
     if (progress) progress(stats.frames, total);
   }
   stats.load_s = load_s;

@@ -124,6 +124,13 @@ class VoxelMap {
   void setLogOdds(const VoxelKey& key, float log_odds);
   /// Adds a color (optional) and a category label to a voxel's attributes (creating them).
   void addObservation(const VoxelKey& key, const Rgb8* color, std::uint8_t category);
+  /// Adds the labels of a scan already integrated (its points, world frame) to the material
+  /// histograms of their voxels, without touching occupancy or color: for labels that arrive
+  /// after the geometry (real-time mode). The points integrateScan treated as hits get their
+  /// label (unknown included, as there); non-finite points, points beyond `max_range_m` (> 0)
+  /// from `origin_W` and voxels never observed are skipped. Returns the number of labels added.
+  std::size_t addLabels(const Eigen::Vector3f& origin_W, const PointCloud& cloud_W,
+                        double max_range_m = -1.0);
   /// Mutable attributes of a voxel (created on first use); the voxel must be observed.
   VoxelAttributes& attributesFor(const VoxelKey& key);
 
@@ -137,7 +144,10 @@ class VoxelMap {
   /// Calls f(const VoxelView&) for every observed voxel, free ones included.
   template <typename F>
   void forEachObserved(F&& f) const {
-    for (const auto& [block_key, block] : blocks_) {
+    for (const auto& entry : blocks_) {
+      // Named references, not a structured binding: clang 14 cannot capture bindings.
+      const VoxelKey& block_key = entry.first;
+      const VoxelBlock* block = entry.second.get();
       block->forEachObserved([&](int i, float log_odds) {
         const VoxelKey key{block_key.x * kBlockSize + (i & (kBlockSize - 1)),
                            block_key.y * kBlockSize + ((i >> kBlockBits) & (kBlockSize - 1)),

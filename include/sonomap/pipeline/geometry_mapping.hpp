@@ -5,6 +5,9 @@
 #include <cstddef>
 #include <functional>
 #include <limits>
+#include <optional>
+
+#include <Eigen/Geometry>
 
 #include "sonomap/io/frame_source.hpp"
 #include "sonomap/io/rgbd_to_cloud.hpp"
@@ -30,17 +33,41 @@ struct WorldScan {
 /// chain). Runs on the loading thread, so labelling overlaps with ray casting.
 using CloudLabeler = std::function<Status(const Frame& frame, PointCloud& cloud_S)>;
 
+/// A labeler that copies the frame's ground-truth category image (synthetic scenes) onto the
+/// points through their pixel index; errors for frames without one.
+[[nodiscard]] CloudLabeler groundTruthLabeler();
+
 /// Back-projects a frame (io::depthToCloud), labels it when `labeler` is set, and moves it into
 /// the world frame with T_W_S.
 [[nodiscard]] Expected<WorldScan> frameToWorldScan(const Frame& frame,
                                                    const io::CloudOptions& options,
                                                    const CloudLabeler& labeler = {});
 
+/// Limits that stop a run with a clear error before it exhausts memory.
+struct MapGuard {
+  std::size_t max_memory_bytes = 0;  ///< map memory (VoxelMap::memoryBytes); 0: no limit
+  /// Sensor origins and points must lie in this world-frame box; empty: no limit.
+  std::optional<Eigen::AlignedBox3d> extent_W;
+};
+
+/// Errors if the scan's origin or a point leaves the guard's extent (checked before integrating).
+[[nodiscard]] Status checkExtent(const WorldScan& scan, const MapGuard& guard);
+/// Errors if the map has grown beyond the guard's memory limit (checked after each frame).
+[[nodiscard]] Status checkMemory(const map::VoxelMap& map, const MapGuard& guard,
+                                 std::size_t frame_index);
+
+/// Called after integrated frames with the position of the next frame to integrate; an error
+/// stops the run (used for checkpoints).
+using FrameCallback = std::function<Status(std::size_t next_position, const map::VoxelMap& map)>;
+
 struct GeometryMappingOptions {
   FrameRange frames;
   io::CloudOptions cloud;
   map::IntegrationOptions integration;
   CloudLabeler labeler;  ///< empty: categories only where the frame carries them (ground truth)
+  MapGuard guard;
+  FrameCallback after_frame;  ///< after every `after_frame_every` integrated frames
+  std::size_t after_frame_every = 1;
 };
 
 struct GeometryMappingStats {
