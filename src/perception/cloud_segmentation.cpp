@@ -31,6 +31,7 @@ Expected<CloudSegmentation> segmentCloud(PointCloud& cloud_S, const PinholeIntri
   out.segmentation = std::move(categories).value();
   out.times.cnn_ms = msSince(start);
 
+  if (options.keep_before_crf && options.use_crf) out.before_crf = out.segmentation;
   if (options.use_crf) {
     start = Clock::now();
     auto refined =

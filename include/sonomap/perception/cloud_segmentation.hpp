@@ -2,6 +2,7 @@
 // The whole perception chain for one frame: project the cloud (eq. 1), fill holes, segment with
 // the CNN, map classes to categories, refine with the dense CRF, carry labels back to the points.
 
+#include <optional>
 #include <vector>
 
 #include "sonomap/core/error.hpp"
@@ -22,6 +23,8 @@ struct CloudSegmentationOptions {
   HoleFillOptions hole_fill;
   CategoryOptions categories;
   bool use_crf = true;
+  /// Keep the CNN's segmentation before the CRF in the result (for figures); costs a copy.
+  bool keep_before_crf = false;
   CrfRefinementOptions crf;
   PointLabelOptions points;
 };
@@ -36,9 +39,10 @@ struct PerceptionTimes {
 };
 
 struct CloudSegmentation {
-  ProjectedImage image;                 ///< after hole filling
-  CategorySegmentation segmentation;    ///< final (after the CRF when enabled)
-  std::vector<float> point_confidence;  ///< one per point, beside cloud_S.categories
+  ProjectedImage image;                            ///< after hole filling
+  CategorySegmentation segmentation;               ///< final (after the CRF when enabled)
+  std::optional<CategorySegmentation> before_crf;  ///< the CNN's, when keep_before_crf
+  std::vector<float> point_confidence;             ///< one per point, beside cloud_S.categories
   int filled_pixels = 0;
   PerceptionTimes times;
 };
