@@ -9,17 +9,30 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <system_error>
 
 namespace sonomap::exporting {
 
 namespace {
 
 Expected<std::string> readWhole(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return makeError("{}: file not found", path.string());
+  if (!std::filesystem::is_regular_file(path, ec))
+    return makeError("{}: not a regular file", path.string());
   std::ifstream in(path, std::ios::binary);
   if (!in) return makeError("{}: cannot open the file", path.string());
   std::ostringstream ss;
   ss << in.rdbuf();
-  return ss.str();
+  if (in.bad()) return makeError("{}: read error", path.string());
+  std::string text = std::move(ss).str();
+  if (text.empty()) return makeError("{}: file is empty", path.string());
+  return text;
+}
+
+/// A PLY color channel as a byte; NaN (binary float colors) becomes 0.
+std::uint8_t colorByte(double v) {
+  return std::isnan(v) ? 0 : static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
 }
 
 std::vector<std::string_view> splitWords(std::string_view line) {
@@ -64,12 +77,16 @@ std::uint8_t toByte(double c) {
 Expected<TriangleMesh> readObj(const std::filesystem::path& path) {
   auto text = readWhole(path);
   if (!text) return text.error();
+  return parseObj(*text, path.string());
+}
+
+Expected<TriangleMesh> parseObj(std::string_view text, const std::string& source) {
   TriangleMesh mesh;
-  mesh.source = path.string();
-  std::uint32_t current = materialIndex(mesh, "", path.string() + ": (faces before any usemtl)");
+  mesh.source = source;
+  std::uint32_t current = materialIndex(mesh, "", source + ": (faces before any usemtl)");
   bool any_color = false;
   std::size_t line_no = 0;
-  std::string_view rest(*text);
+  std::string_view rest(text);
   std::vector<std::uint32_t> polygon;
   while (!rest.empty()) {
     const std::size_t nl = rest.find('\n');
@@ -261,8 +278,10 @@ class PlyReader {
 Expected<TriangleMesh> readPly(const std::filesystem::path& path) {
   auto text = readWhole(path);
   if (!text) return text.error();
-  const std::string source = path.string();
-  std::string_view all(*text);
+  return parsePly(*text, path.string());
+}
+
+Expected<TriangleMesh> parsePly(std::string_view all, const std::string& source) {
   std::size_t pos = 0, line_no = 0;
   int format = -1;
   std::vector<PlyElement> elements;
@@ -391,9 +410,8 @@ Expected<TriangleMesh> readPly(const std::filesystem::path& path) {
         if (!p.allFinite()) return makeError("{}: vertex {} is not finite", reader.where(), k);
         mesh.vertices.push_back(p);
         if (colors) {
-          mesh.colors.push_back({static_cast<std::uint8_t>(std::clamp(values[ir], 0.0, 255.0)),
-                                 static_cast<std::uint8_t>(std::clamp(values[ig], 0.0, 255.0)),
-                                 static_cast<std::uint8_t>(std::clamp(values[ib], 0.0, 255.0))});
+          mesh.colors.push_back(
+              {colorByte(values[ir]), colorByte(values[ig]), colorByte(values[ib])});
         }
       } else if (is_face) {
         have_faces = true;

@@ -47,8 +47,12 @@ Status exportOctomap(const map::VoxelMap& map, const std::filesystem::path& path
         "resolution or a map closer to the origin",
         path.string(), out_of_range->x, out_of_range->y, out_of_range->z);
   }
-  tree.updateInnerOccupancy();
-  if (options.prune) tree.prune();
+  // ColorOcTree::updateInnerOccupancy dereferences the root without checking it (liboctomap
+  // 1.9): an empty map (e.g. frames without valid depth) would crash there.
+  if (tree.size() > 0) {
+    tree.updateInnerOccupancy();
+    if (options.prune) tree.prune();
+  }
   return writeFileAtomically(path, [&](std::ostream& out) -> Status {
     if (!tree.write(out))
       return makeError("{}: OctoMap failed to serialize the tree", path.string());

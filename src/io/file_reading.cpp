@@ -53,6 +53,13 @@ Expected<Eigen::MatrixXd> readMatrixText(const std::filesystem::path& path, int 
   auto bytes = readFileBytes(path);
   if (!bytes) return bytes.error();
   const std::string_view text(reinterpret_cast<const char*>(bytes->data()), bytes->size());
+  return parseMatrixText(text, path.string(), rows, cols);
+}
+
+Expected<Eigen::MatrixXd> parseMatrixText(std::string_view text, const std::string& source,
+                                          int rows, int cols) {
+  if (text.empty())
+    return makeError("{}: file is empty (expected a {}x{} matrix)", source, rows, cols);
   Eigen::MatrixXd matrix(rows, cols);
   int row = 0;
   std::size_t line_number = 0;
@@ -66,17 +73,17 @@ Expected<Eigen::MatrixXd> readMatrixText(const std::filesystem::path& path, int 
     const auto tokens = splitBlanks(line);
     if (tokens.empty()) continue;
     if (row == rows) {
-      return makeError("{}: line {}: unexpected extra content (a {}x{} matrix has {} rows)",
-                       path.string(), line_number, rows, cols, rows);
+      return makeError("{}: line {}: unexpected extra content (a {}x{} matrix has {} rows)", source,
+                       line_number, rows, cols, rows);
     }
     if (static_cast<int>(tokens.size()) != cols) {
-      return makeError("{}: line {}: expected {} numbers, found {}", path.string(), line_number,
-                       cols, tokens.size());
+      return makeError("{}: line {}: expected {} numbers, found {}", source, line_number, cols,
+                       tokens.size());
     }
     for (int c = 0; c < cols; ++c) {
       double value = 0.0;
       if (!parseDouble(tokens[c], value)) {
-        return makeError("{}: line {}: '{}' is not a finite number", path.string(), line_number,
+        return makeError("{}: line {}: '{}' is not a finite number", source, line_number,
                          std::string(tokens[c]));
       }
       matrix(row, c) = value;
@@ -84,24 +91,32 @@ Expected<Eigen::MatrixXd> readMatrixText(const std::filesystem::path& path, int 
     ++row;
   }
   if (row < rows) {
-    return makeError("{}: line {}: file ends after {} of {} matrix rows (truncated?)",
-                     path.string(), line_number, row, rows);
+    return makeError("{}: line {}: file ends after {} of {} matrix rows (truncated?)", source,
+                     line_number, row, rows);
   }
   return matrix;
 }
 
 Expected<PinholeIntrinsics> readIntrinsicsFile(const std::filesystem::path& path, int width_px,
                                                int height_px) {
-  auto K = readMatrixText(path, 3, 3);
+  auto bytes = readFileBytes(path);
+  if (!bytes) return bytes.error();
+  const std::string_view text(reinterpret_cast<const char*>(bytes->data()), bytes->size());
+  return parseIntrinsicsText(text, path.string(), width_px, height_px);
+}
+
+Expected<PinholeIntrinsics> parseIntrinsicsText(std::string_view text, const std::string& source,
+                                                int width_px, int height_px) {
+  auto K = parseMatrixText(text, source, 3, 3);
   if (!K) return K.error();
   const Eigen::MatrixXd& k = *K;
   if (std::abs(k(0, 1)) > 1e-9 || std::abs(k(1, 0)) > 1e-9 || std::abs(k(2, 0)) > 1e-9 ||
       std::abs(k(2, 1)) > 1e-9 || std::abs(k(2, 2) - 1.0) > 1e-9) {
     return makeError("{}: not a pinhole camera matrix (expected 'fx 0 cx / 0 fy cy / 0 0 1')",
-                     path.string());
+                     source);
   }
   PinholeIntrinsics intrinsics{width_px, height_px, k(0, 0), k(1, 1), k(0, 2), k(1, 2)};
-  if (Status valid = intrinsics.validate(path.string()); !valid) return valid.error();
+  if (Status valid = intrinsics.validate(source); !valid) return valid.error();
   return intrinsics;
 }
 

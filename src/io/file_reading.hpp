@@ -13,6 +13,7 @@
 #include "sonomap/core/error.hpp"
 #include "sonomap/core/image.hpp"
 #include "sonomap/core/intrinsics.hpp"
+#include "sonomap/io/tum_rgbd.hpp"
 
 namespace sonomap::io::detail {
 
@@ -30,9 +31,19 @@ namespace sonomap::io::detail {
 [[nodiscard]] Expected<Eigen::MatrixXd> readMatrixText(const std::filesystem::path& path, int rows,
                                                        int cols);
 
+/// The same on text already in memory; `source` names it in errors (also used by fuzzing).
+[[nodiscard]] Expected<Eigen::MatrixXd> parseMatrixText(std::string_view text,
+                                                        const std::string& source, int rows,
+                                                        int cols);
+
 /// Reads a 3x3 camera matrix K (fx 0 cx; 0 fy cy; 0 0 1) for images of the given size.
 [[nodiscard]] Expected<PinholeIntrinsics> readIntrinsicsFile(const std::filesystem::path& path,
                                                              int width_px, int height_px);
+
+/// The same on text already in memory; `source` names it in errors.
+[[nodiscard]] Expected<PinholeIntrinsics> parseIntrinsicsText(std::string_view text,
+                                                              const std::string& source,
+                                                              int width_px, int height_px);
 
 /// Decodes an 8-bit color image (JPEG or PNG, gray or color) into RGB. A JPEG without its
 /// end-of-image marker is reported as truncated (libjpeg would silently return grey rows).
@@ -43,5 +54,20 @@ namespace sonomap::io::detail {
 [[nodiscard]] Expected<Image<float>> readDepthImage(const std::filesystem::path& path,
                                                     double metres_per_unit,
                                                     const std::vector<std::uint16_t>& invalid_raw);
+
+/// One line of a TUM rgb.txt / depth.txt list.
+struct TumListEntry {
+  double timestamp_s = 0.0;
+  std::string file;
+};
+
+/// Parses a TUM rgb.txt or depth.txt ('timestamp filename' lines, '#' comments). Timestamps must
+/// increase strictly. Errors name `source` and the line.
+[[nodiscard]] Expected<std::vector<TumListEntry>> parseTumImageList(std::string_view text,
+                                                                    const std::string& source);
+
+/// Parses a TUM groundtruth.txt ('timestamp tx ty tz qx qy qz qw'); timestamps increase strictly.
+[[nodiscard]] Expected<std::vector<TumPoseSample>> parseTumGroundTruth(std::string_view text,
+                                                                       const std::string& source);
 
 }  // namespace sonomap::io::detail

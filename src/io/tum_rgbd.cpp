@@ -11,17 +11,11 @@
 namespace sonomap::io {
 namespace {
 
-struct ListEntry {
-  double timestamp_s = 0.0;
-  std::string file;
-};
+using detail::TumListEntry;
 
-/// Calls `handle(line_number, tokens)` for each non-blank, non-comment line.
+/// Calls `handle(line_number, tokens)` for each non-blank, non-comment line of `text`.
 template <typename Handler>
-Status forEachDataLine(const std::filesystem::path& path, Handler&& handle) {
-  auto bytes = detail::readFileBytes(path);
-  if (!bytes) return bytes.error();
-  const std::string_view text(reinterpret_cast<const char*>(bytes->data()), bytes->size());
+Status forEachDataLine(std::string_view text, Handler&& handle) {
   std::size_t pos = 0;
   std::size_t line_number = 0;
   while (pos < text.size()) {
@@ -37,19 +31,56 @@ Status forEachDataLine(const std::filesystem::path& path, Handler&& handle) {
   return {};
 }
 
-Expected<std::vector<ListEntry>> readImageList(const std::filesystem::path& path) {
-  std::vector<ListEntry> entries;
+/// Timestamps of a list must increase strictly: TUM lists are written in time order, and a
+/// repeated or earlier timestamp means a damaged or hand-merged file whose frames are ambiguous.
+Status checkIncreasing(const std::string& source, double previous_s, std::size_t previous_line,
+                       double timestamp_s, std::size_t line) {
+  if (previous_line == 0 || timestamp_s > previous_s) return {};
+  if (timestamp_s == previous_s) {
+    return makeError("{}: line {}: timestamp {:.6f} repeats line {}", source, line, timestamp_s,
+                     previous_line);
+  }
+  return makeError(
+      "{}: line {}: timestamp {:.6f} is earlier than {:.6f} on line {} (timestamps must increase)",
+      source, line, timestamp_s, previous_s, previous_line);
+}
+
+template <typename Loaded>
+Expected<Loaded> loadText(const std::filesystem::path& path,
+                          Expected<Loaded> (*parse)(std::string_view, const std::string&)) {
+  auto bytes = detail::readFileBytes(path);
+  if (!bytes) return bytes.error();
+  return parse(std::string_view(reinterpret_cast<const char*>(bytes->data()), bytes->size()),
+               path.string());
+}
+
+}  // namespace
+
+namespace detail {
+
+Expected<std::vector<TumListEntry>> parseTumImageList(std::string_view text,
+                                                      const std::string& source) {
+  std::vector<TumListEntry> entries;
+  std::size_t previous_line = 0;
   Status status = forEachDataLine(
-      path, [&](std::size_t line, const std::vector<std::string_view>& tokens) -> Status {
+      text, [&](std::size_t line, const std::vector<std::string_view>& tokens) -> Status {
         if (tokens.size() != 2) {
-          return makeError("{}: line {}: expected 'timestamp filename', found {} fields",
-                           path.string(), line, tokens.size());
+          return makeError("{}: line {}: expected 'timestamp filename', found {} fields", source,
+                           line, tokens.size());
         }
-        ListEntry entry;
-        if (!detail::parseDouble(tokens[0], entry.timestamp_s)) {
-          return makeError("{}: line {}: '{}' is not a timestamp", path.string(), line,
+        TumListEntry entry;
+        if (!parseDouble(tokens[0], entry.timestamp_s)) {
+          return makeError("{}: line {}: '{}' is not a timestamp", source, line,
                            std::string(tokens[0]));
         }
+        if (!entries.empty()) {
+          if (Status s = checkIncreasing(source, entries.back().timestamp_s, previous_line,
+                                         entry.timestamp_s, line);
+              !s) {
+            return s;
+          }
+        }
+        previous_line = line;
         entry.file = std::string(tokens[1]);
         entries.push_back(std::move(entry));
         return {};
@@ -58,34 +89,53 @@ Expected<std::vector<ListEntry>> readImageList(const std::filesystem::path& path
   return entries;
 }
 
-Expected<std::vector<TumPoseSample>> readGroundTruth(const std::filesystem::path& path) {
+Expected<std::vector<TumPoseSample>> parseTumGroundTruth(std::string_view text,
+                                                         const std::string& source) {
   std::vector<TumPoseSample> samples;
+  std::size_t previous_line = 0;
   Status status = forEachDataLine(
-      path, [&](std::size_t line, const std::vector<std::string_view>& tokens) -> Status {
+      text, [&](std::size_t line, const std::vector<std::string_view>& tokens) -> Status {
         if (tokens.size() != 8) {
           return makeError(
-              "{}: line {}: expected 'timestamp tx ty tz qx qy qz qw', found {} fields",
-              path.string(), line, tokens.size());
+              "{}: line {}: expected 'timestamp tx ty tz qx qy qz qw', found {} fields", source,
+              line, tokens.size());
         }
         double v[8];
         for (int i = 0; i < 8; ++i) {
-          if (!detail::parseDouble(tokens[i], v[i])) {
-            return makeError("{}: line {}: '{}' is not a finite number", path.string(), line,
+          if (!parseDouble(tokens[i], v[i])) {
+            return makeError("{}: line {}: '{}' is not a finite number", source, line,
                              std::string(tokens[i]));
           }
         }
+        if (!samples.empty()) {
+          if (Status s =
+                  checkIncreasing(source, samples.back().timestamp_s, previous_line, v[0], line);
+              !s) {
+            return s;
+          }
+        }
+        previous_line = line;
         auto T = rigidTransformFromQuaternion(Eigen::Vector3d(v[1], v[2], v[3]),
                                               Eigen::Quaterniond(v[7], v[4], v[5], v[6]),
-                                              fmt::format("{}: line {}", path.string(), line));
+                                              fmt::format("{}: line {}", source, line));
         if (!T) return T.error();
         samples.push_back({v[0], *T});
         return {};
       });
   if (!status) return status.error();
-  std::stable_sort(
-      samples.begin(), samples.end(),
-      [](const TumPoseSample& a, const TumPoseSample& b) { return a.timestamp_s < b.timestamp_s; });
   return samples;
+}
+
+}  // namespace detail
+
+namespace {
+
+Expected<std::vector<TumListEntry>> readImageList(const std::filesystem::path& path) {
+  return loadText(path, &detail::parseTumImageList);
+}
+
+Expected<std::vector<TumPoseSample>> readGroundTruth(const std::filesystem::path& path) {
+  return loadText(path, &detail::parseTumGroundTruth);
 }
 
 }  // namespace
@@ -165,21 +215,21 @@ Expected<std::unique_ptr<TumSource>> TumSource::open(const std::filesystem::path
     source->intrinsics_ = tumDefaultIntrinsics(name);
   }
 
-  std::vector<ListEntry> rgb_sorted = *rgb;
+  std::vector<TumListEntry> rgb_sorted = *rgb;
   std::stable_sort(
       rgb_sorted.begin(), rgb_sorted.end(),
-      [](const ListEntry& a, const ListEntry& b) { return a.timestamp_s < b.timestamp_s; });
+      [](const TumListEntry& a, const TumListEntry& b) { return a.timestamp_s < b.timestamp_s; });
   source->stats_.depth_images = depth->size();
   for (std::size_t i = 0; i < depth->size(); ++i) {
-    const ListEntry& d = (*depth)[i];
+    const TumListEntry& d = (*depth)[i];
     // Nearest rgb timestamp: the first at or after d, or the one before it.
     const auto after =
         std::lower_bound(rgb_sorted.begin(), rgb_sorted.end(), d.timestamp_s,
-                         [](const ListEntry& e, double t) { return e.timestamp_s < t; });
-    const ListEntry* best = nullptr;
+                         [](const TumListEntry& e, double t) { return e.timestamp_s < t; });
+    const TumListEntry* best = nullptr;
     if (after != rgb_sorted.end()) best = &*after;
     if (after != rgb_sorted.begin()) {
-      const ListEntry* before = &*(after - 1);
+      const TumListEntry* before = &*(after - 1);
       if (best == nullptr ||
           d.timestamp_s - before->timestamp_s < best->timestamp_s - d.timestamp_s) {
         best = before;

@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
+#include <system_error>
 
 #include "crc32.hpp"
 #include "sonomap/core/atomic_file.hpp"
@@ -127,6 +129,7 @@ std::string serializeMap(const VoxelMap& map) {
 
 Expected<VoxelMap> deserializeMap(std::string_view bytes, const std::string& what) {
   Reader r(bytes, what);
+  if (bytes.empty()) return makeError("{}: file is empty (0 bytes; not a map file)", what);
   if (bytes.size() < sizeof(kMagic) || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
     return makeError("{}: not a sonomap map file (bad magic at byte 0)", what);
   }
@@ -180,6 +183,16 @@ Expected<VoxelMap> deserializeMap(std::string_view bytes, const std::string& wha
                        block_offset);
     }
     previous = key;
+    // Voxel keys are block key * 8 + 0..7 in 32 bits: a larger block key cannot come from a map.
+    constexpr std::int32_t kMaxBlockKey = std::numeric_limits<std::int32_t>::max() >> kBlockBits;
+    constexpr std::int32_t kMinBlockKey = std::numeric_limits<std::int32_t>::min() >> kBlockBits;
+    for (const std::int32_t k : {key.x, key.y, key.z}) {
+      if (k < kMinBlockKey || k > kMaxBlockKey) {
+        return makeError(
+            "{}: block {} at byte {} has key ({}, {}, {}) outside the 32-bit voxel range", what, b,
+            block_offset, key.x, key.y, key.z);
+      }
+    }
     VoxelBlock block;
     if (!getMask(r, block.observed, "observed mask")) return r.error();
     block.log_odds.resize(static_cast<std::size_t>(block.observed.count()));
@@ -247,6 +260,10 @@ Status saveMap(const VoxelMap& map, const std::filesystem::path& path) {
 }
 
 Expected<VoxelMap> loadMap(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return makeError("{}: is a folder, not a map file", path.string());
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return makeError("{}: cannot open map file", path.string());
   std::ostringstream buffer;

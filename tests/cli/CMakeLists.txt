@@ -2,3 +2,8 @@
 add_test(NAME Cli.MapInfoDemoAndErrors
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_map_cli.sh $<TARGET_FILE:sonomap> ${PROJECT_SOURCE_DIR}/../shared)
 set_tests_properties(Cli.MapInfoDemoAndErrors PROPERTIES LABELS cli TIMEOUT 600)
+
+# The CLI on bad files: exact messages and exit codes (docs/reliability.md).
+add_test(NAME Cli.BadInput
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_bad_input.sh $<TARGET_FILE:sonomap> ${PROJECT_SOURCE_DIR}/../shared)
+set_tests_properties(Cli.BadInput PROPERTIES LABELS cli TIMEOUT 600)

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -39,6 +40,11 @@ struct TriangleMesh {
 ///   - an integer face property `category` (0..7 as core/category.hpp, 255 unknown), whose
 ///     material name is the category name.
 [[nodiscard]] Expected<TriangleMesh> readPly(const std::filesystem::path& path);
+
+/// readObj / readPly on a file's contents already in memory; `source` names it in errors (tests,
+/// fuzzing).
+[[nodiscard]] Expected<TriangleMesh> parseObj(std::string_view text, const std::string& source);
+[[nodiscard]] Expected<TriangleMesh> parsePly(std::string_view text, const std::string& source);
 
 /// readObj or readPly by extension (.obj / .ply, any case).
 [[nodiscard]] Expected<TriangleMesh> readMesh(const std::filesystem::path& path);

@@ -1,0 +1,223 @@
+#!/usr/bin/env bash
+# Usage: test_bad_input.sh <sonomap binary> <shared folder>
+# The real CLI on bad files (docs/reliability.md): each must exit 1 (not crash) and print
+# `sonomap: error: <file>: <position>: <problem>`. Every check prints ok/FAIL. The inputs are made
+# here (python3 writes the PNGs), so only the model rows need ../shared.
+set -u
+bin=$1
+shared=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+cd "$tmp" || exit 1
+passed=0
+failed=0
+ok() { passed=$((passed + 1)); echo "ok   $1"; }
+fail() { failed=$((failed + 1)); echo "FAIL $1"; }
+# expect_error <description> <exact stderr line> <command args...>: exit code 1 and that line.
+expect_error() {
+  local what=$1 line=$2
+  shift 2
+  local err rc
+  err=$("$bin" "$@" 2>&1 >/dev/null)
+  rc=$?
+  if [ $rc -eq 1 ] && grep -qxF -- "$line" <<<"$err"; then
+    ok "$what"
+  else
+    fail "$what (exit $rc)"
+    echo "     expected: $line"
+    echo "     got:      $(tail -n 3 <<<"$err")"
+  fi
+}
+
+png() {  # png <path> <width> <height> <bits 8|16> <channels 1|3> <value>
+  python3 - "$@" <<'PY'
+import struct, sys, zlib
+path, w, h, bits, channels, value = sys.argv[1], *map(int, sys.argv[2:])
+px = value.to_bytes(bits // 8, "big") * channels
+raw = b"".join(b"\0" + px * w for _ in range(h))
+def chunk(t, d):
+    return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d))
+ihdr = struct.pack(">IIBBBBB", w, h, bits, {1: 0, 3: 2}[channels], 0, 0, 0)
+open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+PY
+}
+identity='1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n'
+seven() {  # seven <folder> <depth value>: two 64x48 frames
+  rm -rf "$1"
+  mkdir -p "$1"
+  printf '585 0 32\n0 585 24\n0 0 1\n' >"$1/camera-intrinsics.txt"
+  for i in 0 1; do
+    png "$1/frame-00000$i.depth.png" 64 48 16 1 "$2"
+    png "$1/frame-00000$i.color.jpg" 64 48 8 3 120
+    printf "$identity" >"$1/frame-00000$i.pose.txt"
+  done
+}
+tum() {  # tum <folder>: two 640x480 frames, poses every 50 ms
+  rm -rf "$1"
+  mkdir -p "$1/rgb" "$1/depth"
+  printf '1.00 rgb/1.png\n1.10 rgb/2.png\n' >"$1/rgb.txt"
+  printf '1.01 depth/1.png\n1.11 depth/2.png\n' >"$1/depth.txt"
+  printf '0.95 0 0 0 0 0 0 1\n1.00 0 0 0 0 0 0 1\n1.05 0 0 0 0 0 0 1\n1.10 0 0 0 0 0 0 1\n1.15 0 0 0 0 0 0 1\n' >"$1/groundtruth.txt"
+  for n in 1 2; do
+    png "$1/rgb/$n.png" 640 480 8 3 100
+    png "$1/depth/$n.png" 640 480 16 1 5000
+  done
+}
+map() { "$bin" map "$1" -o "$tmp/out" --no-labels "${@:2}"; }
+
+# --- 7-Scenes folders --------------------------------------------------------------------------
+seven s 1500
+if map s >/dev/null 2>&1; then ok "good 7-Scenes folder maps"; else fail "good 7-Scenes folder maps"; fi
+printf '2 0 0 0\n0 2 0 0\n0 0 2 0\n0 0 0 1\n' >s/frame-000001.pose.txt
+expect_error "scaled pose" "sonomap: error: s/frame-000001.pose.txt: pose is not a rigid transform (rotation is not orthonormal, |R^T R - I| = 3)" map s -o out --no-labels
+printf '1 0.5 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n' >s/frame-000001.pose.txt
+expect_error "sheared pose" "sonomap: error: s/frame-000001.pose.txt: pose is not a rigid transform (rotation is not orthonormal, |R^T R - I| = 0.5)" map s -o out --no-labels
+printf '1 0 0 0\n0 1 0 0\n0 0 1 nan\n0 0 0 1\n' >s/frame-000001.pose.txt
+expect_error "NaN in pose" "sonomap: error: s/frame-000001.pose.txt: line 3: 'nan' is not a finite number" map s -o out --no-labels
+printf '1 0 0 0\n0 1 0 0\n0 0 1 inf\n0 0 0 1\n' >s/frame-000001.pose.txt
+expect_error "inf in pose" "sonomap: error: s/frame-000001.pose.txt: line 3: 'inf' is not a finite number" map s -o out --no-labels
+printf '1 0 0 0\n0 1 x 0\n' >s/frame-000001.pose.txt
+expect_error "non-numeric pose" "sonomap: error: s/frame-000001.pose.txt: line 2: 'x' is not a finite number" map s -o out --no-labels
+printf '1 0 0 0\n0 1 0 0\n' >s/frame-000001.pose.txt
+expect_error "truncated pose" "sonomap: error: s/frame-000001.pose.txt: line 2: file ends after 2 of 4 matrix rows (truncated?)" map s -o out --no-labels
+: >s/frame-000001.pose.txt
+expect_error "empty pose" "sonomap: error: s/frame-000001.pose.txt: file is empty (expected a 4x4 matrix)" map s -o out --no-labels
+rm s/frame-000001.pose.txt
+expect_error "missing pose" "sonomap: error: s/frame-000001.pose.txt: file not found (frame 1 has a depth image but no pose.txt file)" map s -o out --no-labels
+
+seven s 1500
+printf '585 0 32\n0 585 24\n' >s/camera-intrinsics.txt
+expect_error "truncated intrinsics" "sonomap: error: s/camera-intrinsics.txt: line 2: file ends after 2 of 3 matrix rows (truncated?)" map s -o out --no-labels
+printf '585 0 32\n0 -585 24\n0 0 1\n' >s/camera-intrinsics.txt
+expect_error "negative focal length" "sonomap: error: s/camera-intrinsics.txt: focal lengths must be finite and positive (fx=585, fy=-585, cx=32, cy=24)" map s -o out --no-labels
+printf '585 0 32\n0 585 24\n0 1 1\n' >s/camera-intrinsics.txt
+expect_error "not a pinhole matrix" "sonomap: error: s/camera-intrinsics.txt: not a pinhole camera matrix (expected 'fx 0 cx / 0 fy cy / 0 0 1')" map s -o out --no-labels
+
+seven s 1500
+png s/frame-000001.depth.png 64 48 8 1 100
+expect_error "8-bit depth PNG" "sonomap: error: s/frame-000001.depth.png: depth PNG must be single-channel 16-bit, got 1 channel(s) of 8 bits" map s -o out --no-labels
+png s/frame-000001.depth.png 32 24 16 1 1000
+expect_error "depth size != color size" "sonomap: error: s/frame-000001.color.jpg: color image is 64x48 but the depth image frame-000001.depth.png is 32x24" map s -o out --no-labels
+head -c 60 s/frame-000000.depth.png >s/frame-000001.depth.png
+expect_error "truncated depth PNG" "sonomap: error: s/frame-000001.depth.png: cannot decode depth PNG (60 bytes; truncated or corrupt)" map s -o out --no-labels
+printf 'GIF89a' >s/frame-000001.depth.png
+expect_error "depth that is not a PNG" "sonomap: error: s/frame-000001.depth.png: not a PNG file (6 bytes; depth must be a 16-bit PNG)" map s -o out --no-labels
+seven s 1500
+printf '\xff\xd8\xff\xe0 cut' >s/frame-000001.color.jpg
+expect_error "truncated JPEG" "sonomap: error: s/frame-000001.color.jpg: truncated JPEG (no end-of-image marker after 8 bytes)" map s -o out --no-labels
+printf 'not an image' >s/frame-000001.color.jpg
+expect_error "corrupt color image" "sonomap: error: s/frame-000001.color.jpg: cannot decode image (12 bytes; corrupt or not an image)" map s -o out --no-labels
+
+# Frames without valid depth (all 0, or all 65535 = Kinect saturation) map nothing and say so.
+for value in 0 65535; do
+  seven z "$value"
+  out=$(map z 2>&1)
+  rc=$?
+  if [ $rc -eq 0 ] && grep -q "^map: 0 occupied, 0 free voxels" <<<"$out"; then
+    ok "depth all $value: exits 0, empty map reported"
+  else
+    fail "depth all $value: exits 0, empty map reported (exit $rc)"
+    tail -n 4 <<<"$out"
+  fi
+done
+
+# --- TUM folders ---------------------------------------------------------------------------------
+tum t
+if map t >/dev/null 2>&1; then ok "good TUM folder maps"; else fail "good TUM folder maps"; fi
+printf '1.01 depth/1.png\n1.01 depth/2.png\n' >t/depth.txt
+expect_error "duplicate timestamps" "sonomap: error: t/depth.txt: line 2: timestamp 1.010000 repeats line 1" map t -o out --no-labels
+printf '1.11 depth/1.png\n1.01 depth/2.png\n' >t/depth.txt
+expect_error "unsorted timestamps" "sonomap: error: t/depth.txt: line 2: timestamp 1.010000 is earlier than 1.110000 on line 1 (timestamps must increase)" map t -o out --no-labels
+printf '1.01\n' >t/depth.txt
+expect_error "list line with one column" "sonomap: error: t/depth.txt: line 1: expected 'timestamp filename', found 1 fields" map t -o out --no-labels
+tum t
+printf '0.95 0 0 0 0 0 1\n' >t/groundtruth.txt
+expect_error "ground truth with 7 columns" "sonomap: error: t/groundtruth.txt: line 1: expected 'timestamp tx ty tz qx qy qz qw', found 7 fields" map t -o out --no-labels
+printf '0.95 0 0 0 0 0 0 nan\n' >t/groundtruth.txt
+expect_error "NaN quaternion" "sonomap: error: t/groundtruth.txt: line 1: 'nan' is not a finite number" map t -o out --no-labels
+printf '0.95 0 0 0 0 0 0 0\n' >t/groundtruth.txt
+expect_error "zero quaternion" "sonomap: error: t/groundtruth.txt: line 1: quaternion norm is 0, expected 1" map t -o out --no-labels
+printf '# empty\n' >t/groundtruth.txt
+expect_error "no poses" "sonomap: error: t/groundtruth.txt: no poses (a TUM folder needs ground-truth poses to map)" map t -o out --no-labels
+tum t
+png t/rgb/2.png 320 240 8 3 100
+expect_error "rgb size != depth size" "sonomap: error: t/rgb/2.png: color image is 320x240 but the depth image t/depth/2.png is 640x480" map t -o out --no-labels
+
+# --- map files -----------------------------------------------------------------------------------
+seven s 1500
+map s >/dev/null 2>&1
+cp "$tmp/out/map.smap" good.smap
+size=$(stat -c %s good.smap)
+expect_error "missing map file" "sonomap: error: nope.smap: cannot open map file" info nope.smap
+expect_error "folder as map file" "sonomap: error: s: is a folder, not a map file" info s
+: >empty.smap
+expect_error "empty map file" "sonomap: error: empty.smap: file is empty (0 bytes; not a map file)" info empty.smap
+printf 'ply\nformat ascii 1.0\n' >foreign.smap
+expect_error "wrong magic" "sonomap: error: foreign.smap: not a sonomap map file (bad magic at byte 0)" info foreign.smap
+cp good.smap version.smap
+printf '\x02' | dd of=version.smap bs=1 seek=8 conv=notrunc 2>/dev/null
+expect_error "wrong version" "sonomap: error: version.smap: unsupported map file version 2 (this build reads version 1)" info version.smap
+cp good.smap header.smap
+printf '\x55' | dd of=header.smap bs=1 seek=20 conv=notrunc 2>/dev/null
+expect_error "header checksum" "sonomap: error: header.smap: header checksum mismatch (byte 72): the file is corrupt" info header.smap
+cp good.smap payload.smap
+printf '\x55' | dd of=payload.smap bs=1 seek=$((size - 14)) conv=notrunc 2>/dev/null
+expect_error "payload checksum" "sonomap: error: payload.smap: payload checksum mismatch (byte $((size - 12))): the file is corrupt" info payload.smap
+expect_error "payload checksum (acoustics)" "sonomap: error: payload.smap: payload checksum mismatch (byte $((size - 12))): the file is corrupt" acoustics payload.smap
+head -c 100 good.smap >cut.smap
+blocks=$(od -An -t u8 -j 64 -N 8 good.smap | tr -d ' ')
+expect_error "truncated payload" "sonomap: error: cut.smap: truncated or corrupt: the header announces $blocks blocks, more than the file's 100 bytes can hold" info cut.smap
+head -c $((size - 4)) good.smap >cut_end.smap
+expect_error "truncated end marker" "sonomap: error: cut_end.smap: truncated at byte $((size - 4)) (reading end marker; file has $((size - 4)) bytes)" info cut_end.smap
+
+# --- meshes (voxelize) ---------------------------------------------------------------------------
+printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl concrete\nf 1 2 4\n' >range.obj
+expect_error "OBJ index out of range" "sonomap: error: range.obj: line 5: vertex index 4 is out of range (only 3 vertices so far)" voxelize range.obj -o v.smap
+printf 'v 0 0 nan\n' >nan.obj
+expect_error "OBJ NaN vertex" "sonomap: error: nan.obj: line 1: 'nan' is not a finite number" voxelize nan.obj -o v.smap
+expect_error "missing mesh" "sonomap: error: nope.obj: file not found" voxelize nope.obj -o v.smap
+: >empty.ply
+expect_error "empty PLY" "sonomap: error: empty.ply: file is empty" voxelize empty.ply -o v.smap
+printf 'plyx\n' >magic.ply
+expect_error "PLY bad magic" "sonomap: error: magic.ply: line 1: not a PLY file (no 'ply' magic)" voxelize magic.ply -o v.smap
+printf 'ply\nformat ascii 1.0\nelement vertex 1000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n' >count.ply
+expect_error "PLY count beyond the file" "sonomap: error: count.ply: line 9: the file is truncated (expected more element data)" voxelize count.ply -o v.smap
+printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n' >noend.ply
+expect_error "PLY without end_header" "sonomap: error: noend.ply: the header has no end_header line" voxelize noend.ply -o v.smap
+
+# --- images and models (segment) -----------------------------------------------------------------
+expect_error "missing image" "sonomap: error: nope.png: image file not found" segment nope.png -o l.png
+printf 'garbage' >g.png
+expect_error "corrupt image" "sonomap: error: g.png: not an image OpenCV can decode" segment g.png -o l.png
+expect_error "missing model file" "sonomap: error: /nonexistent/x.onnx: model file not found" segment g.png -o l.png --model /nonexistent/x.onnx
+mkdir -p md
+printf '{"sonomap_model_manifest": 1, "name": "noinput", "file": "x.onnx", "output": {"kind": "labels", "num_classes": 32, "label_set": "ade20k"}}' >md/noinput.json
+expect_error "manifest without input" "sonomap: error: md/noinput.json: missing object \"input\"" segment g.png -o l.png --model md/noinput.json
+real="$shared/models/mosaic_r3_labels.onnx"
+if [ -f "$real" ]; then
+  png img.png 64 48 8 3 100
+  head -c 5000 "$real" >md/cut.onnx
+  manifest() {  # manifest <name> <file> <width> <classes>
+    printf '{"sonomap_model_manifest": 1, "name": "%s", "file": "%s", "input": {"name": "input_nhwc", "layout": "nhwc", "width": %d, "height": %d, "range": [0, 255]}, "output": {"kind": "labels", "num_classes": %d, "label_set": "ade20k"}}' \
+      "$1" "$2" "$3" "$3" "$4" >"md/$1.json"
+  }
+  manifest cut cut.onnx 512 32
+  manifest small "$real" 256 32
+  manifest classes "$real" 512 7
+  expect_error "corrupt ONNX" "sonomap: error: $tmp/md/cut.onnx: not a model OpenCV DNN can read (corrupt or unsupported ONNX): OpenCV(4.6.0) ./modules/dnn/src/onnx/onnx_importer.cpp:260: error: (-210:Unsupported format or combination of formats) Failed to parse ONNX model: $tmp/md/cut.onnx in function 'ONNXImporter'" segment img.png -o l.png --models-dir md --model cut
+  err=$("$bin" segment img.png -o l.png --models-dir md --model small 2>&1 >/dev/null)
+  if [ $? -eq 1 ] && grep -qF "sonomap: error: $real (manifest $tmp/md/small.json): inference failed for input \"input_nhwc\" [1,256,256,3] (NHWC); check the manifest's input name, size and layout against the model" <<<"$err"; then
+    ok "ONNX input size mismatch"
+  else
+    fail "ONNX input size mismatch"
+    echo "$err" | tail -n 2
+  fi
+  expect_error "wrong class count" "sonomap: error: $real (manifest $tmp/md/classes.json): output label 12 at pixel 1149 is not a class index in 0..6" segment img.png -o l.png --models-dir md --model classes
+elif [ "${CI:-}" = "true" ]; then
+  fail "../shared/models present in CI"
+else
+  echo "skip model checks: $real not found"
+fi
+
+echo "bad input: $passed passed, $failed failed"
+[ $failed -eq 0 ]

@@ -1,0 +1,29 @@
+// Exports of degenerate maps (docs/reliability.md): an empty map (frames without valid depth)
+// exports to every format without crashing.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <octomap/ColorOcTree.h>
+
+#include "sonomap/export/octomap_export.hpp"
+#include "sonomap/export/ply_export.hpp"
+#include "sonomap/map/voxel_map.hpp"
+
+namespace sonomap::exporting {
+namespace {
+
+TEST(ExportEdgeCases, EmptyMapExportsToOctomap) {
+  const auto dir = std::filesystem::temp_directory_path() / "sonomap_export_edge";
+  std::filesystem::create_directories(dir);
+  map::VoxelMap empty(map::MapOptions{0.05, {}});
+  const auto path = dir / "empty.ot";
+  const Status s = exportOctomap(empty, path, {});
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(path.string()));
+  ASSERT_NE(tree, nullptr);
+  EXPECT_EQ(tree->size(), 0u);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace sonomap::exporting

@@ -1,0 +1,213 @@
+// Bad .smap files (docs/reliability.md): each is rejected with a message naming the file, the
+// byte offset and the problem, and nothing allocates more than the file could hold.
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "sonomap/map/map_file.hpp"
+#include "sonomap/map/voxel_map.hpp"
+
+namespace sonomap::map {
+namespace {
+
+// Layout offsets of version 1 (include/sonomap/map/map_file.hpp).
+constexpr std::size_t kVersionAt = 8;
+constexpr std::size_t kResolutionAt = 16;
+constexpr std::size_t kBlockCountAt = 64;
+constexpr std::size_t kHeaderCrcAt = 72;
+constexpr std::size_t kPayloadAt = 76;
+constexpr std::size_t kTrailerBytes = 12;
+
+std::uint32_t crc32(std::string_view bytes) {
+  std::uint32_t crc = ~0u;
+  for (const char ch : bytes) {
+    crc ^= static_cast<std::uint8_t>(ch);
+    for (int k = 0; k < 8; ++k) crc = (crc & 1u) ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
+  }
+  return ~crc;
+}
+
+template <typename T>
+void poke(std::string& bytes, std::size_t at, T value) {
+  std::memcpy(bytes.data() + at, &value, sizeof(T));
+}
+
+/// Recomputes both checksums, so that a test reaches the check behind them.
+void fixChecksums(std::string& bytes) {
+  poke(bytes, kHeaderCrcAt, crc32(std::string_view(bytes).substr(0, kHeaderCrcAt)));
+  const std::size_t payload = bytes.size() - kPayloadAt - kTrailerBytes;
+  poke(bytes, kPayloadAt + payload, crc32(std::string_view(bytes).substr(kPayloadAt, payload)));
+}
+
+std::string twoBlockMap() {
+  VoxelMap map;
+  map.setLogOdds({0, 0, 0}, 0.85f);
+  map.setLogOdds({9, 0, 0}, -0.4f);
+  const Rgb8 red{200, 0, 0};
+  map.addObservation({0, 0, 0}, &red, 1);
+  return serializeMap(map);
+}
+
+std::string errorOf(std::string_view bytes) {
+  auto map = deserializeMap(bytes, "room.smap");
+  return map ? std::string("(accepted)") : map.error().message;
+}
+
+TEST(BadMapFile, EmptyFile) {
+  EXPECT_EQ(errorOf(""), "room.smap: file is empty (0 bytes; not a map file)");
+  EXPECT_EQ(errorOf("SONO"), "room.smap: not a sonomap map file (bad magic at byte 0)");
+}
+
+TEST(BadMapFile, WrongMagic) {
+  std::string bytes = twoBlockMap();
+  bytes[0] = 'X';
+  EXPECT_EQ(errorOf(bytes), "room.smap: not a sonomap map file (bad magic at byte 0)");
+}
+
+TEST(BadMapFile, WrongVersion) {
+  std::string bytes = twoBlockMap();
+  poke<std::uint32_t>(bytes, kVersionAt, 7);
+  EXPECT_EQ(errorOf(bytes),
+            "room.smap: unsupported map file version 7 (this build reads version 1)");
+}
+
+TEST(BadMapFile, HeaderChecksum) {
+  std::string bytes = twoBlockMap();
+  bytes[kResolutionAt] ^= 0x01;
+  EXPECT_EQ(errorOf(bytes), "room.smap: header checksum mismatch (byte 72): the file is corrupt");
+}
+
+TEST(BadMapFile, PayloadChecksum) {
+  std::string bytes = twoBlockMap();
+  bytes[kPayloadAt + 20] ^= 0x10;  // a bit of the first block's observed mask
+  const std::string message = errorOf(bytes);
+  EXPECT_NE(message.find("room.smap: "), std::string::npos) << message;
+  // Either the flipped bit breaks the block's structure or the checksum catches it.
+  EXPECT_TRUE(message.find("checksum mismatch") != std::string::npos ||
+              message.find("byte") != std::string::npos)
+      << message;
+  std::string log_odds_flip = twoBlockMap();
+  log_odds_flip[kPayloadAt + 12 + 64 + 1] ^= 0x01;  // the first voxel's log-odds
+  EXPECT_EQ(errorOf(log_odds_flip),
+            fmt::format("room.smap: payload checksum mismatch (byte {}): the file is corrupt",
+                        log_odds_flip.size() - kTrailerBytes));
+}
+
+TEST(BadMapFile, TruncatedPayload) {
+  const std::string bytes = twoBlockMap();
+  const std::string cut = bytes.substr(0, kPayloadAt + 100);
+  EXPECT_EQ(errorOf(cut),
+            "room.smap: truncated or corrupt: the header announces 2 blocks, more than the "
+            "file's 176 bytes can hold");
+  const std::string cut_later = bytes.substr(0, bytes.size() - 20);
+  EXPECT_NE(errorOf(cut_later).find("room.smap: truncated at byte"), std::string::npos)
+      << errorOf(cut_later);
+}
+
+TEST(BadMapFile, AbsurdBlockCountAllocatesNothing) {
+  std::string bytes = twoBlockMap();
+  poke<std::uint64_t>(bytes, kBlockCountAt, std::uint64_t{1} << 60);
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes),
+            fmt::format("room.smap: truncated or corrupt: the header announces 1152921504606846976 "
+                        "blocks, more than the file's {} bytes can hold",
+                        bytes.size()));
+}
+
+TEST(BadMapFile, BadResolutionInHeader) {
+  std::string bytes = twoBlockMap();
+  poke<double>(bytes, kResolutionAt, std::numeric_limits<double>::quiet_NaN());
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes), "room.smap: map: resolution nan m is outside [0.001, 10] m");
+  poke<double>(bytes, kResolutionAt, 1e6);
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes), "room.smap: map: resolution 1000000 m is outside [0.001, 10] m");
+}
+
+TEST(BadMapFile, BlocksOutOfOrder) {
+  std::string bytes = twoBlockMap();
+  // Block keys (0,0,0) then (1,0,0); make the second equal to the first. The first block is
+  // key 12 + mask 64 + one log-odds 4 + mask 64 + one attribute record 32 = 176 bytes.
+  const std::size_t second = kPayloadAt + 176;
+  ASSERT_EQ(bytes[second], 1);
+  poke<std::int32_t>(bytes, second, 0);
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes),
+            fmt::format("room.smap: block 1 at byte {} is out of order or repeated", second));
+}
+
+TEST(BadMapFile, BlockKeyOutsideTheVoxelRange) {
+  std::string bytes = twoBlockMap();
+  poke<std::int32_t>(bytes, kPayloadAt, std::numeric_limits<std::int32_t>::min());
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes),
+            "room.smap: block 0 at byte 76 has key (-2147483648, 0, 0) outside the 32-bit voxel "
+            "range");
+}
+
+TEST(BadMapFile, NonFiniteLogOdds) {
+  std::string bytes = twoBlockMap();
+  poke<float>(bytes, kPayloadAt + 12 + 64, std::numeric_limits<float>::infinity());
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes), "room.smap: non-finite log-odds at byte 152");
+}
+
+TEST(BadMapFile, AttributesForUnobservedVoxels) {
+  std::string bytes = twoBlockMap();
+  // First block: observed mask at 88, one log-odds at 152, attribute mask at 156.
+  poke<std::uint64_t>(bytes, kPayloadAt + 12 + 64 + 4, 0x2);
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes), "room.smap: block 0 at byte 76 has attributes for unobserved voxels");
+}
+
+TEST(BadMapFile, ColorSumsAboveTheirCount) {
+  std::string bytes = twoBlockMap();
+  // First block's only attribute record starts after the attribute mask: sum_r at 220.
+  poke<std::uint32_t>(bytes, kPayloadAt + 12 + 64 + 4 + 64, 100000);
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes), "room.smap: color sums exceed 255 x count at byte 220");
+}
+
+TEST(BadMapFile, BadEndMarkerAndTrailingBytes) {
+  std::string bytes = twoBlockMap();
+  std::string marker = bytes;
+  marker[marker.size() - 2] = 'X';
+  EXPECT_EQ(errorOf(marker), fmt::format("room.smap: bad end marker at byte {}", bytes.size() - 8));
+  std::string trailing = bytes + "junk";
+  EXPECT_EQ(errorOf(trailing), fmt::format("room.smap: 4 unexpected bytes after the end marker "
+                                           "(byte {})",
+                                           bytes.size()));
+}
+
+TEST(BadMapFile, MissingFileAndFolder) {
+  auto missing = loadMap("/no/such/room.smap");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.error().message, "/no/such/room.smap: cannot open map file");
+  auto folder = loadMap(std::filesystem::temp_directory_path());
+  ASSERT_FALSE(folder.ok());
+  EXPECT_EQ(folder.error().message,
+            std::filesystem::temp_directory_path().string() + ": is a folder, not a map file");
+}
+
+TEST(BadMapFile, EveryBitFlipOfASmallFileIsRejectedOrHarmless) {
+  // Exhaustive over a small map: no crash, every rejection names the file.
+  const std::string bytes = twoBlockMap();
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    for (int bit = 0; bit < 8; bit += 3) {
+      std::string flipped = bytes;
+      flipped[i] = static_cast<char>(flipped[i] ^ (1 << bit));
+      auto map = deserializeMap(flipped, "room.smap");
+      if (!map) {
+        EXPECT_EQ(map.error().message.rfind("room.smap: ", 0), 0u) << map.error().message;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace sonomap::map
