@@ -33,8 +33,15 @@ struct FaceRecord {
   std::uint32_t palette;
 };
 
-std::uint64_t paletteKey(std::uint8_t category, const Rgb8& c) {
-  return (static_cast<std::uint64_t>(category) << 24) | (static_cast<std::uint64_t>(c.r) << 16) |
+struct PaletteEntry {
+  std::uint8_t category;
+  Rgb8 color;
+  float confidence;
+};
+
+std::uint64_t paletteKey(std::uint8_t category, const Rgb8& c, std::uint32_t confidence_level) {
+  return (static_cast<std::uint64_t>(confidence_level) << 32) |
+         (static_cast<std::uint64_t>(category) << 24) | (static_cast<std::uint64_t>(c.r) << 16) |
          (static_cast<std::uint64_t>(c.g) << 8) | c.b;
 }
 
@@ -50,7 +57,9 @@ Expected<SurfaceMesh> extractSurfaceMesh(const map::VoxelMap& map,
   const std::array<int, 3> dims = {g.nx(), g.ny(), g.nz()};
   const int max_dim = std::max({dims[0], dims[1], dims[2]});
 
-  std::vector<std::pair<std::uint8_t, Rgb8>> palette;
+  if (!(options.confidence_step >= 0.0f && options.confidence_step <= 1.0f))
+    return makeError("mesh export: confidence step {} must be in [0, 1]", options.confidence_step);
+  std::vector<PaletteEntry> palette;
   std::unordered_map<std::uint64_t, std::uint32_t> palette_ids;
   std::vector<std::vector<FaceRecord>> buckets(static_cast<std::size_t>(6 * max_dim));
   SurfaceMesh mesh;
@@ -73,15 +82,21 @@ Expected<SurfaceMesh> extractSurfaceMesh(const map::VoxelMap& map,
     if (!mask) continue;
     const std::uint8_t category = g.category(i);
     Rgb8 color = categoryColor(category);
-    if (options.vertex_colors) {
+    std::uint32_t confidence_level = 0;
+    if (options.vertex_colors || options.confidence_step > 0.0f) {
       const auto view = map.voxel(g.keyOf(i));
-      if (view && view->attributes && view->attributes->color_count > 0) color = view->color();
-    } else {
-      color = categoryColor(category);
+      if (options.vertex_colors && view && view->attributes && view->attributes->color_count > 0)
+        color = view->color();
+      if (options.confidence_step > 0.0f && view)
+        confidence_level =
+            static_cast<std::uint32_t>(std::lround(view->confidence() / options.confidence_step));
     }
-    const std::uint64_t key = paletteKey(category, color);
+    const std::uint64_t key = paletteKey(category, color, confidence_level);
     auto [it, inserted] = palette_ids.try_emplace(key, static_cast<std::uint32_t>(palette.size()));
-    if (inserted) palette.emplace_back(category, color);
+    if (inserted)
+      palette.push_back(
+          {category, color,
+           std::min(1.0f, static_cast<float>(confidence_level) * options.confidence_step)});
     const auto cell = g.cellOf(i);
     for (int f = 0; f < 6; ++f) {
       if (!(mask & (1u << f))) continue;
@@ -148,7 +163,7 @@ Expected<SurfaceMesh> extractSurfaceMesh(const map::VoxelMap& map,
           }
           for (int yy = y; yy < y + h; ++yy)
             for (int xx = x; xx < x + w; ++xx) mask2d[static_cast<std::size_t>(yy) * W + xx] = -1;
-          const auto& [category, color] = palette[static_cast<std::size_t>(id)];
+          const auto& [category, color, confidence] = palette[static_cast<std::size_t>(id)];
           SurfaceMesh::Group& grp = groupFor(category);
           const double u0 = (u_lo + x) * res + origin_m[ua], u1 = u0 + w * res;
           const double v0 = (v_lo + y) * res + origin_m[va], v1 = v0 + h * res;
@@ -167,6 +182,7 @@ Expected<SurfaceMesh> extractSurfaceMesh(const map::VoxelMap& map,
           for (int k = 0; k < 4; ++k) {
             grp.normals.push_back(normal);
             grp.colors.push_back(color);
+            grp.confidences.push_back(confidence);
           }
           // (u, v, axis) is right-handed, so u0v0 -> u1v0 -> u1v1 turns counter-clockwise about
           // +axis.
@@ -176,6 +192,7 @@ Expected<SurfaceMesh> extractSurfaceMesh(const map::VoxelMap& map,
             grp.quads.push_back({base, base + 3, base + 2, base + 1});
           }
           grp.area_m2 += w * h * res * res;
+          grp.confidence_area_m2 += w * h * res * res * confidence;
         }
       }
     }
@@ -220,6 +237,7 @@ nlohmann::json materialJson(const SurfaceMesh::Group& grp, const acoustics::Mate
   j["material"] = grp.material;
   j["category"] = std::string(categoryName(grp.category));
   j["area_m2"] = grp.area_m2;
+  j["mean_confidence"] = grp.area_m2 > 0.0 ? grp.confidence_area_m2 / grp.area_m2 : 0.0;
   const acoustics::Material* m = db.find(grp.material);
   if (m) {
     bool any = false;
@@ -355,7 +373,7 @@ Status writeGltf(const SurfaceMesh& mesh, const acoustics::MaterialDatabase& dat
   };
   for (const auto& grp : mesh.groups) {
     const std::size_t nv = grp.positions.size();
-    std::string pos, nor, col, idx;
+    std::string pos, nor, col, conf, idx;
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
     for (std::size_t k = 0; k < nv; ++k) {
       const float p[3] = {grp.positions[k].x(), grp.positions[k].y(), grp.positions[k].z()};
@@ -365,6 +383,8 @@ Status writeGltf(const SurfaceMesh& mesh, const acoustics::MaterialDatabase& dat
       append(pos, p, 3);
       append(nor, n, 3);
       append(col, c, 3);
+      const float confidence = k < grp.confidences.size() ? grp.confidences[k] : 0.0f;
+      append(conf, &confidence, 1);
       lo = lo.cwiseMin(grp.positions[k]);
       hi = hi.cwiseMax(grp.positions[k]);
     }
@@ -387,6 +407,10 @@ Status writeGltf(const SurfaceMesh& mesh, const acoustics::MaterialDatabase& dat
                          {"componentType", 5126},
                          {"count", nv},
                          {"type", "VEC3"}});
+    accessors.push_back({{"bufferView", addView(conf, 34962)},
+                         {"componentType", 5126},
+                         {"count", nv},
+                         {"type", "SCALAR"}});
     accessors.push_back({{"bufferView", addView(idx, 34963)},
                          {"componentType", 5125},
                          {"count", grp.quads.size() * 6},
@@ -402,13 +426,18 @@ Status writeGltf(const SurfaceMesh& mesh, const acoustics::MaterialDatabase& dat
            {"metallicFactor", 0.0},
            {"roughnessFactor", 1.0}}},
          {"extras", materialJson(grp, database)}});
-    primitives.push_back(
-        {{"attributes", {{"POSITION", base}, {"NORMAL", base + 1}, {"COLOR_0", base + 2}}},
-         {"indices", base + 3},
-         {"material", materials.size() - 1},
-         {"mode", 4},
-         {"extras",
-          {{"material", grp.material}, {"category", std::string(categoryName(grp.category))}}}});
+    primitives.push_back({{"attributes",
+                           {{"POSITION", base},
+                            {"NORMAL", base + 1},
+                            {"COLOR_0", base + 2},
+                            {"_CONFIDENCE", base + 3}}},
+                          {"indices", base + 4},
+                          {"material", materials.size() - 1},
+                          {"mode", 4},
+                          {"extras",
+                           {{"material", grp.material},
+                            {"category", std::string(categoryName(grp.category))},
+                            {"category_id", grp.category}}}});
   }
   while (buffer.size() % 4) buffer.push_back('\0');
   j["meshes"] = {{{"name", "sonomap surfaces"}, {"primitives", primitives}}};

@@ -28,6 +28,10 @@ struct SurfaceMeshOptions {
   /// Carry voxel colors (faces then merge only with equal colors: larger files). Voxels without
   /// a color get their category's display color.
   bool vertex_colors = true;
+  /// Carry each voxel's material confidence (share of its histogram votes for its material),
+  /// rounded to this step (faces then merge only with equal rounded confidence); glTF writes
+  /// it as the vertex attribute `_CONFIDENCE`. 0: no confidence (every vertex gets 0).
+  float confidence_step = 0.05f;
 };
 
 struct SurfaceMesh {
@@ -39,8 +43,10 @@ struct SurfaceMesh {
     std::vector<Eigen::Vector3f> positions;
     std::vector<Eigen::Vector3f> normals;
     std::vector<Rgb8> colors;
+    std::vector<float> confidences;  ///< per vertex, in [0, 1] (SurfaceMeshOptions)
     std::vector<std::array<std::uint32_t, 4>> quads;
     double area_m2 = 0.0;
+    double confidence_area_m2 = 0.0;  ///< sum of area x confidence (mean = this / area_m2)
   };
   std::vector<Group> groups;    ///< by category id, unknown last
   std::size_t voxel_faces = 0;  ///< faces before merging
@@ -64,7 +70,9 @@ struct SurfaceMesh {
                               const std::filesystem::path& path);
 
 /// Writes glTF 2.0: `.gltf` (JSON, buffer embedded as a base64 data URI) or `.glb` (binary).
-/// Z-up world coordinates; the root node rotates them to glTF's Y-up.
+/// Z-up world coordinates; the root node rotates them to glTF's Y-up. Attributes per vertex:
+/// POSITION, NORMAL, COLOR_0 (voxel color), _CONFIDENCE (float); each material's `extras` hold
+/// its category, area, mean confidence and absorption per band.
 [[nodiscard]] Status writeGltf(const SurfaceMesh& mesh, const acoustics::MaterialDatabase& database,
                                const std::filesystem::path& path);
 

@@ -161,6 +161,10 @@ void validateGltf(const nlohmann::json& j, const std::string& bin) {
     }
     EXPECT_EQ(accessors[p["attributes"]["COLOR_0"].get<std::size_t>()]["count"], n);
     EXPECT_EQ(accessors[p["attributes"]["NORMAL"].get<std::size_t>()]["count"], n);
+    ASSERT_TRUE(p["attributes"].contains("_CONFIDENCE"));
+    const auto& conf = accessors[p["attributes"]["_CONFIDENCE"].get<std::size_t>()];
+    EXPECT_EQ(conf["count"], n);
+    EXPECT_EQ(conf["type"], "SCALAR");
     const auto& idx = accessors[p["indices"].get<std::size_t>()];
     EXPECT_EQ(idx["componentType"], 5125);
     EXPECT_EQ(idx["count"].get<std::size_t>() % 3, 0u);
@@ -223,6 +227,57 @@ TEST(MeshExport, VoxelColorsBecomeVertexColors) {
   EXPECT_EQ(mesh->groups[0].material, "wood");
   EXPECT_EQ(mesh->quadCount(), 6u);  // a lone voxel: 6 faces toward unknown space
   EXPECT_EQ(mesh->groups[0].colors[0], red);
+}
+
+TEST(MeshExport, ConfidencePerVertexAndPerMaterial) {
+  // Voxel (0,0,0): 3 wall votes and 1 furniture vote (confidence 0.75); voxel (5,0,0): 1 wall vote.
+  map::VoxelMap m;
+  for (const map::VoxelKey k : {map::VoxelKey{0, 0, 0}, map::VoxelKey{5, 0, 0}})
+    m.setLogOdds(k, m.model().clamp_max);
+  for (int i = 0; i < 3; ++i) m.addObservation({0, 0, 0}, nullptr, 0);
+  m.addObservation({0, 0, 0}, nullptr, 5);
+  m.addObservation({5, 0, 0}, nullptr, 0);
+  auto mesh = extractSurfaceMesh(m, acoustics::MaterialAssignment::paperDefault(), {});
+  ASSERT_TRUE(mesh.ok()) << mesh.error().message;
+  ASSERT_EQ(mesh->groups.size(), 1u);
+  const auto& grp = mesh->groups[0];
+  ASSERT_EQ(grp.confidences.size(), grp.positions.size());
+  std::size_t low = 0, high = 0;
+  for (std::size_t k = 0; k < grp.positions.size(); ++k) {
+    const float expected = grp.positions[k].x() < 0.1f ? 0.75f : 1.0f;
+    EXPECT_FLOAT_EQ(grp.confidences[k], expected) << "vertex " << k;
+    (expected < 1.0f ? low : high) += 1;
+  }
+  EXPECT_EQ(low, 24u);  // 6 faces x 4 vertices each; the two voxels never merge
+  EXPECT_EQ(high, 24u);
+  EXPECT_NEAR(grp.confidence_area_m2 / grp.area_m2, 0.875, 1e-6);
+
+  const fs::path glb = tempDir() / "confidence.glb";
+  ASSERT_TRUE(writeSurfaceMesh(*mesh, db(), glb).ok());
+  const std::string bytes = readAll(glb);
+  std::uint32_t header[5];
+  std::memcpy(header, bytes.data(), 20);
+  const auto j = nlohmann::json::parse(bytes.substr(20, header[3]));
+  const std::string bin = bytes.substr(28 + header[3]);
+  validateGltf(j, bin);
+  const auto& prim = j["meshes"][0]["primitives"][0];
+  const auto& acc = j["accessors"][prim["attributes"]["_CONFIDENCE"].get<std::size_t>()];
+  const auto& view = j["bufferViews"][acc["bufferView"].get<std::size_t>()];
+  std::vector<float> values(acc["count"].get<std::size_t>());
+  std::memcpy(values.data(), bin.data() + view["byteOffset"].get<std::size_t>(), values.size() * 4);
+  EXPECT_EQ(values, grp.confidences);
+  EXPECT_NEAR(j["materials"][0]["extras"]["mean_confidence"].get<double>(), 0.875, 1e-6);
+  EXPECT_EQ(prim["extras"]["category_id"], 0);
+
+  // Step 0: no confidence, the same faces.
+  SurfaceMeshOptions o;
+  o.confidence_step = 0.0f;
+  auto plain = extractSurfaceMesh(m, acoustics::MaterialAssignment::paperDefault(), o);
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(plain->quadCount(), mesh->quadCount());
+  for (float c : plain->groups[0].confidences) EXPECT_EQ(c, 0.0f);
+  o.confidence_step = 2.0f;
+  EXPECT_FALSE(extractSurfaceMesh(m, acoustics::MaterialAssignment::paperDefault(), o).ok());
 }
 
 }  // namespace
