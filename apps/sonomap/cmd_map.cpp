@@ -1,165 +1,276 @@
-// `sonomap map`: integrate a dataset into a map and write it with its exports;
-// `sonomap info`: summarize a map file.
+// `sonomap map`: integrate a dataset into a map (offline or real-time) and write it with its
+// exports, acoustic report, mesh and renders; `sonomap info`: summarize a map file.
 
 #include <cstdio>
 #include <filesystem>
-#include <mutex>
+#include <functional>
+#include <set>
 
 #include "command.hpp"
+#include "map_run.hpp"
 #include "progress.hpp"
-#include "sonomap/export/octomap_export.hpp"
-#include "sonomap/export/ply_export.hpp"
+#include "sonomap/core/atomic_file.hpp"
 #include "sonomap/io/frame_source.hpp"
 #include "sonomap/map/map_file.hpp"
-#include "sonomap/perception/cloud_segmentation.hpp"
-#include "sonomap/perception/label_mapping.hpp"
-#include "sonomap/perception/model_manifest.hpp"
-#include "sonomap/perception/segmenter.hpp"
-#include "sonomap/pipeline/geometry_mapping.hpp"
+#include "sonomap/pipeline/checkpoint.hpp"
+#include "sonomap/pipeline/realtime_mapping.hpp"
 
 namespace sonomap::app {
 namespace {
 
+namespace fs = std::filesystem;
+using pipeline::MapConfig;
+
 struct MapArgs {
   std::string dataset;
   std::string output_dir;
-  double resolution_m = 0.05;
-  std::string frames = ":";
-  int stride_px = 1;
-  double max_range_m = -1.0;
-  double min_depth_m = 0.1;
-  double max_depth_m = 4.0;
-  int threads = 2;
-  bool exact_rays = false;
-  std::string model;  // empty: the default model if installed, else geometry and color only
-  bool no_labels = false;
-  bool no_crf = false;
-  bool lab = false;
-  int cnn_threads = 2;
+  std::string config_path;
+  bool resume = false;
+  bool fresh = false;
+  bool print_config = false;
+  // Flags that override the config, applied only when given on the command line.
+  std::vector<std::function<void(MapConfig&)>> overrides;
 };
 
-// The perception chain as a pipeline labeler: project, fill holes, CNN, categories, CRF, points.
-struct Labeling {
-  std::unique_ptr<perception::Segmenter> segmenter;
-  perception::LabelMapping mapping;
-  perception::CloudSegmentationOptions options;
-  std::string model_name;
-  std::mutex mutex;  // the segmenter is used from the loading thread only; guards the totals
-  perception::PerceptionTimes total;
-  std::size_t frames = 0;
-};
-
-std::shared_ptr<Labeling> makeLabeling(const MapArgs& args) {
-  if (args.no_labels) return nullptr;
-  const std::string name = args.model.empty() ? perception::kDefaultModelName : args.model;
-  auto info = perception::resolveModel(name, {userModelsDir()});
-  if (!info && args.model.empty()) {
-    std::fprintf(
-        stderr,
-        "sonomap map: warning: default model not available (%s); mapping geometry and color only "
-        "(pass --model, or --no-labels to silence this)\n",
-        info.error().message.c_str());
-    return nullptr;
-  }
-  if (!info) fail(info.error());
-  auto labeling = std::make_shared<Labeling>();
-  labeling->mapping =
-      orFail(perception::loadLabelMappingFor(info->manifest.label_set, info->manifest.num_classes));
-  perception::OnnxSegmenterOptions seg_options;
-  seg_options.num_threads = args.cnn_threads;
-  labeling->segmenter = orFail(perception::createOnnxSegmenter(*info, seg_options));
-  labeling->options.use_crf = !args.no_crf;
-  if (args.lab) labeling->options.crf.crf.pairwise = perception::CrfPairwise::kLabBell;
-  labeling->model_name = info->manifest.name;
-  return labeling;
+// Adds `--name` bound to MapConfig's section.field: shown with the built-in default, applied
+// over the config file only when given.
+template <typename Section, typename T>
+void option(CLI::App* cmd, MapArgs& args, const std::string& name, const std::string& help,
+            Section MapConfig::*section, T Section::*field) {
+  auto value = std::make_shared<T>(MapConfig{}.*section.*field);
+  CLI::Option* opt = cmd->add_option(name, *value, help)->capture_default_str();
+  if constexpr (requires { value->push_back(value->front()); }) opt->delimiter(',');
+  args.overrides.push_back([opt, value, section, field](MapConfig& c) {
+    if (opt->count() > 0) c.*section.*field = *value;
+  });
+}
+// A flag that sets a boolean config field to `to` when given.
+template <typename Section>
+void flag(CLI::App* cmd, MapArgs& args, const std::string& name, const std::string& help,
+          bool Section::*field, Section MapConfig::*section, bool to) {
+  CLI::Option* opt = cmd->add_flag(name, help);
+  args.overrides.push_back([opt, section, field, to](MapConfig& c) {
+    if (opt->count() > 0) c.*section.*field = to;
+  });
 }
 
-void writeMapOutputs(const map::VoxelMap& m, const std::filesystem::path& dir) {
-  orFail(map::saveMap(m, dir / "map.smap"));
-  orFail(exporting::exportPly(m, dir / "map.ply",
-                              {exporting::PlyEncoding::kBinaryLittleEndian, false}));
-  orFail(exporting::exportPly(m, dir / "map_material.ply",
-                              {exporting::PlyEncoding::kBinaryLittleEndian, true}));
-  orFail(exporting::exportOctomap(m, dir / "map.ot", {exporting::OctomapColoring::kRgb, true}));
-  orFail(exporting::exportOctomap(m, dir / "map_material.ot",
-                                  {exporting::OctomapColoring::kMaterial, true}));
+MapConfig effectiveConfig(const MapArgs& args, const MapConfig& base) {
+  MapConfig config = base;
+  if (!args.config_path.empty()) config = orFail(pipeline::loadMapConfig(args.config_path));
+  for (const auto& apply : args.overrides) apply(config);
+  if (Status s = config.validate(); !s) fail(s.error());
+  return config;
+}
+
+pipeline::MapGuard guardOf(const MapConfig& config) {
+  pipeline::MapGuard guard;
+  guard.max_memory_bytes = static_cast<std::size_t>(config.map.max_memory_mib * 1024.0 * 1024.0);
+  if (config.map.extent_m.size() == 6) {
+    const auto& e = config.map.extent_m;
+    guard.extent_W =
+        Eigen::AlignedBox3d(Eigen::Vector3d(e[0], e[1], e[2]), Eigen::Vector3d(e[3], e[4], e[5]));
+  }
+  return guard;
+}
+
+void printStage(const char* name, double total_s, std::size_t frames) {
+  std::printf("  %-34s %9.2f s %10.1f ms/frame\n", name, total_s,
+              frames ? 1e3 * total_s / static_cast<double>(frames) : 0.0);
 }
 
 void runMap(const MapArgs& args) {
-  map::MapOptions map_options;
-  map_options.resolution_m = args.resolution_m;
-  orFail(map_options.validate());
-  if (args.stride_px < 1) fail(makeError("--stride {} must be >= 1", args.stride_px));
-  if (args.threads < 1) fail(makeError("--threads {} must be >= 1", args.threads));
-  if (!(args.min_depth_m >= 0.0 && args.max_depth_m > args.min_depth_m)) {
-    fail(makeError("--min-depth {} / --max-depth {}: need 0 <= min < max", args.min_depth_m,
-                   args.max_depth_m));
+  const fs::path dir = args.output_dir;
+  std::optional<std::pair<pipeline::CheckpointInfo, map::VoxelMap>> checkpoint;
+  if (args.resume) checkpoint = orFail(pipeline::readCheckpoint(dir));
+  MapConfig base;
+  if (checkpoint)
+    base = orFail(pipeline::parseMapConfig(checkpoint->first.config_yaml,
+                                           (dir / pipeline::kCheckpointFile).string()));
+  const MapConfig config = effectiveConfig(args, base);
+  const std::string config_yaml = pipeline::mapConfigToYaml(config);
+  if (args.print_config) {
+    std::printf("%s", config_yaml.c_str());
+    return;
   }
-  const FrameRange range = orFail(parseFrameRange(args.frames));
+  if (checkpoint) {
+    if (checkpoint->first.dataset != args.dataset) {
+      fail(makeError("--resume: {} was written for dataset '{}', not '{}'",
+                     (dir / pipeline::kCheckpointFile).string(), checkpoint->first.dataset,
+                     args.dataset));
+    }
+    if (checkpoint->first.config_yaml != config_yaml) {
+      fail(
+          makeError("--resume: the options differ from the interrupted run's (its config is in "
+                    "{}); resume without changing options",
+                    (dir / pipeline::kCheckpointFile).string()));
+    }
+  }
+
+  const FrameRange requested = orFail(parseFrameRange(config.input.frames));
   auto source = orFail(io::openDataset(args.dataset));
-
   std::error_code ec;
-  std::filesystem::create_directories(args.output_dir, ec);
-  if (ec) fail(makeError("{}: cannot create output directory: {}", args.output_dir, ec.message()));
+  fs::create_directories(dir, ec);
+  if (ec) fail(makeError("{}: cannot create output directory: {}", dir.string(), ec.message()));
+  if (!args.resume && !args.fresh && fs::exists(dir / pipeline::kCheckpointFile)) {
+    fail(
+        makeError("{} holds the checkpoint of an interrupted run: pass --resume to continue it, "
+                  "or --fresh to start over",
+                  (dir / pipeline::kCheckpointFile).string()));
+  }
+  if (const std::size_t stale = pipeline::removeStaleTemporaries(dir); stale > 0) {
+    std::fprintf(stderr, "sonomap map: removed %zu partial file(s) left by an interrupted write\n",
+                 stale);
+  }
 
-  pipeline::GeometryMappingOptions options;
-  options.frames = range;
-  options.cloud.stride_px = args.stride_px;
-  options.cloud.min_depth_m = args.min_depth_m;
-  options.cloud.max_depth_m = args.max_depth_m;
-  options.integration.max_range_m = args.max_range_m;
-  options.integration.threads = args.threads;
-  options.integration.ray_subsampling =
-      args.exact_rays ? map::RaySubsampling::kNone : map::RaySubsampling::kPerEndpointOctant;
+  map::MapOptions map_options;
+  map_options.resolution_m = config.map.resolution_m;
+  orFail(map_options.validate());
+  map::VoxelMap m(map_options);
+  FrameRange range = requested;
+  if (checkpoint) {
+    if (checkpoint->second.resolution_m() != config.map.resolution_m) {
+      fail(makeError("{}: resolution {} m differs from the run's {} m", checkpoint->first.map_file,
+                     checkpoint->second.resolution_m(), config.map.resolution_m));
+    }
+    m = std::move(checkpoint->second);
+    range.first = checkpoint->first.next_position;
+    std::fprintf(stderr, "sonomap map: resuming at frame position %zu from %s\n", range.first,
+                 (dir / checkpoint->first.map_file).c_str());
+  }
+  const FrameRange clipped = orFail(pipeline::clipRange(range, source->size()));
+
+  io::CloudOptions cloud;
+  cloud.stride_px = config.input.stride_px;
+  cloud.min_depth_m = config.input.min_depth_m;
+  cloud.max_depth_m = config.input.max_depth_m;
+  map::IntegrationOptions integration;
+  integration.max_range_m = config.map.max_range_m;
+  integration.threads = config.map.threads;
+  integration.ray_subsampling =
+      config.map.exact_rays ? map::RaySubsampling::kNone : map::RaySubsampling::kPerEndpointOctant;
 
   std::fprintf(stderr, "sonomap map: %s\n", source->description().c_str());
-  const std::shared_ptr<Labeling> labeling = makeLabeling(args);
+  const auto labeling = orFail(PerceptionLabeling::create(config.perception, "sonomap map"));
+  pipeline::CloudLabeler labeler;
   if (labeling) {
-    std::fprintf(stderr, "sonomap map: labels from %s%s\n", labeling->model_name.c_str(),
-                 args.no_crf ? "" : (args.lab ? " + dense CRF (CIELAB)" : " + dense CRF"));
-    options.labeler = [labeling](const Frame& frame, PointCloud& cloud_S) -> Status {
-      auto result = perception::segmentCloud(cloud_S, frame.intrinsics, *labeling->segmenter,
-                                             labeling->mapping, labeling->options);
-      if (!result) return makeError("frame {}: {}", frame.index, result.error().message);
-      std::lock_guard lock(labeling->mutex);
-      const auto& t = result->times;
-      labeling->total.projection_ms += t.projection_ms;
-      labeling->total.hole_filling_ms += t.hole_filling_ms;
-      labeling->total.cnn_ms += t.cnn_ms;
-      labeling->total.crf_ms += t.crf_ms;
-      labeling->total.labeling_ms += t.labeling_ms;
-      ++labeling->frames;
-      return {};
+    std::fprintf(stderr, "sonomap map: labels from %s\n", labeling->description().c_str());
+    const std::set<std::size_t> frames(config.output.render_frames.begin(),
+                                       config.output.render_frames.end());
+    labeler = labeling->labeler(frames, dir / "frames");
+  } else if (!config.output.render_frames.empty()) {
+    std::fprintf(stderr, "sonomap map: warning: render_frames needs labels from a model\n");
+  }
+  pipeline::FrameCallback write_checkpoint;
+  if (config.checkpoint.every_frames > 0) {
+    write_checkpoint = [&](std::size_t next, const map::VoxelMap& current) -> Status {
+      return pipeline::writeCheckpoint(dir, current, {next, args.dataset, config_yaml, ""});
     };
   }
-  map::VoxelMap m(map_options);
-  Progress progress("mapping");
-  const auto stats =
-      orFail(pipeline::mapGeometry(*source, m, options, [&](std::size_t done, std::size_t total) {
-        progress.update(done, total);
-      }));
-  writeMapOutputs(m, args.output_dir);
-  const map::MapStats s = m.stats();
-  std::printf(
-      "frames %zu, points %zu (invalid depth %zu, out of depth range %zu, non-finite %zu)\n",
-      stats.frames, stats.points, stats.invalid_depth, stats.out_of_depth_range,
-      stats.skipped_nonfinite);
-  std::printf("time: integrate %.2f s (%.1f ms/frame), load %.2f s (overlapped), wall %.2f s\n",
-              stats.integrate_s, 1e3 * stats.integrate_s / static_cast<double>(stats.frames),
-              stats.load_s, stats.wall_s);
-  if (labeling && labeling->frames > 0) {
-    const double n = static_cast<double>(labeling->frames);
-    const auto& t = labeling->total;
-    std::printf(
-        "perception per frame: projection %.1f ms, hole filling %.1f ms, CNN %.1f ms, CRF %.1f ms, "
-        "labels %.1f ms\n",
-        t.projection_ms / n, t.hole_filling_ms / n, t.cnn_ms / n, t.crf_ms / n, t.labeling_ms / n);
+  const auto guard = guardOf(config);
+
+  Progress progress(config.realtime.enabled ? "mapping (real-time)" : "mapping");
+  const auto on_progress = [&](std::size_t done, std::size_t total) {
+    progress.update(done, total);
+  };
+  const std::size_t frames_selected = clipped.last - clipped.first;
+  std::size_t frames_integrated = 0;
+  std::size_t points = 0;
+  double wall_s = 0.0;
+  std::vector<std::pair<std::string, double>> stage_s;
+  std::vector<std::string> notes;
+  if (config.realtime.enabled) {
+    pipeline::RealtimeOptions options;
+    options.frames = clipped;
+    options.cloud = cloud;
+    options.integration = integration;
+    options.labeler = labeler;
+    options.keyframes = {config.realtime.keyframe_interval, config.realtime.keyframe_translation_m,
+                         config.realtime.keyframe_rotation_deg};
+    options.sensor_rate_hz = config.realtime.sensor_rate_hz;
+    options.queue_capacity = static_cast<std::size_t>(config.realtime.queue_capacity);
+    options.guard = guard;
+    options.after_frame = write_checkpoint;
+    options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
+    const auto stats = orFail(pipeline::mapRealtime(*source, m, options, on_progress));
+    frames_integrated = stats.frames_integrated;
+    points = stats.points;
+    wall_s = stats.wall_s;
+    double geometry_s = 0.0;
+    for (const double ms : stats.geometry_ms) geometry_s += ms / 1e3;
+    stage_s.emplace_back("geometry (back-projection + map)", geometry_s);
+    notes.push_back(fmt::format(
+        "real-time: {} of {} frames integrated ({} dropped by the queue), geometry median {:.1f} "
+        "ms/frame, {:.1f} frames/s; {} keyframes labelled ({:.2f} Hz, median latency {:.0f} ms)",
+        stats.frames_integrated, stats.frames_offered, stats.frames_dropped,
+        pipeline::median(stats.geometry_ms), stats.geometryFps(), stats.keyframes_labelled,
+        stats.keyframeHz(), pipeline::median(stats.label_latency_ms)));
+  } else {
+    pipeline::GeometryMappingOptions options;
+    options.frames = clipped;
+    options.cloud = cloud;
+    options.integration = integration;
+    options.labeler = labeler;
+    options.guard = guard;
+    options.after_frame = write_checkpoint;
+    options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
+    const auto stats = orFail(pipeline::mapGeometry(*source, m, options, on_progress));
+    frames_integrated = stats.frames;
+    points = stats.points;
+    wall_s = stats.wall_s;
+    stage_s.emplace_back("load (decode + back-projection)", stats.load_s);
+    stage_s.emplace_back("integration (ray casting)", stats.integrate_s);
+    notes.push_back(fmt::format(
+        "points {} (invalid depth {}, out of depth range {}, non-finite {})", stats.points,
+        stats.invalid_depth, stats.out_of_depth_range, stats.skipped_nonfinite));
   }
-  std::printf("map: %zu occupied, %zu free voxels at %.3f m, %.1f MiB\n", s.occupied_voxels,
-              s.free_voxels, m.resolution_m(),
-              static_cast<double>(s.memory_bytes) / (1024.0 * 1024.0));
-  std::printf("wrote %s/{map.smap, map.ply, map_material.ply, map.ot, map_material.ot}\n",
-              args.output_dir.c_str());
+
+  const auto outputs = orFail(writeMapOutputs(m, config.output, dir));
+  orFail(writeFileAtomically(dir / "config.yaml", [&](std::ostream& o) -> Status {
+    o << "# the effective config of this run (sonomap map --config "
+      << (dir / "config.yaml").string() << ")\n"
+      << config_yaml;
+    return {};
+  }));
+  pipeline::removeCheckpoint(dir);
+
+  const map::MapStats s = m.stats();
+  std::printf("\nmapped %zu of %zu frames (%zu points) in %.2f s: %.1f frames/s\n",
+              frames_integrated, frames_selected, points, wall_s,
+              wall_s > 0 ? static_cast<double>(frames_integrated) / wall_s : 0.0);
+  for (const auto& note : notes) std::printf("%s\n", note.c_str());
+  std::printf("stages (per integrated frame; load and labels overlap the integration):\n");
+  for (const auto& [name, seconds] : stage_s) printStage(name.c_str(), seconds, frames_integrated);
+  if (labeling && labeling->frames() > 0) {
+    const auto t = labeling->totals();
+    const std::size_t n = labeling->frames();
+    std::printf("  perception on %zu frames:\n", n);
+    printStage("  projection (eq. 1)", t.projection_ms / 1e3, n);
+    printStage("  hole filling", t.hole_filling_ms / 1e3, n);
+    printStage("  CNN + categories", t.cnn_ms / 1e3, n);
+    printStage("  dense CRF", t.crf_ms / 1e3, n);
+    printStage("  labels to points", t.labeling_ms / 1e3, n);
+  }
+  for (const auto& [name, seconds] : outputs.seconds) {
+    std::printf("  %-34s %9.2f s\n", ("write " + name).c_str(), seconds);
+  }
+  std::printf(
+      "map: %zu occupied, %zu free voxels at %.3f m, %.1f MiB; peak process memory %.0f "
+      "MiB\n",
+      s.occupied_voxels, s.free_voxels, m.resolution_m(),
+      static_cast<double>(s.memory_bytes) / (1024.0 * 1024.0),
+      static_cast<double>(peakResidentBytes()) / (1024.0 * 1024.0));
+  if (outputs.report) {
+    const auto& r = *outputs.report;
+    std::printf("acoustics: volume %.1f m^3, surface %.1f m^2, RT60 (Sabine) at 1 kHz %.2f s\n",
+                r.volume.volume_m3, r.surface_area_m2,
+                r.reverberation.rt60_sabine_s.size() > 3 ? r.reverberation.rt60_sabine_s[3] : 0.0);
+  }
+  std::string files;
+  for (const auto& f : outputs.files) files += (files.empty() ? "" : ", ") + f;
+  if (labeling) {
+    for (const auto& f : labeling->figuresWritten()) files += ", " + f;
+  }
+  std::printf("wrote %s/{%s, config.yaml}\n", dir.c_str(), files.c_str());
 }
 
 void runInfo(const std::string& path) {
@@ -212,47 +323,94 @@ void runInfo(const std::string& path) {
 
 void registerMapCommands(CLI::App& app) {
   auto args = std::make_shared<MapArgs>();
-  CLI::App* map_cmd =
-      app.add_subcommand("map", "Integrate an RGB-D dataset (7-Scenes or TUM layout) into a map");
-  map_cmd
-      ->add_option("dataset", args->dataset,
-                   "Dataset folder (7-Scenes or TUM RGB-D layout) or synthetic:office[:N]")
+  CLI::App* cmd = app.add_subcommand(
+      "map",
+      "Integrate an RGB-D dataset (7-Scenes or TUM layout) into a map with materials, and write "
+      "the map, its exports, the acoustic report, a mesh and renders");
+  cmd->add_option("dataset", args->dataset,
+                  "Dataset folder (7-Scenes or TUM RGB-D layout) or synthetic:office[:N]")
       ->required();
-  map_cmd->add_option("-o,--output", args->output_dir, "Output folder (created if needed)")
-      ->required();
-  map_cmd->add_option("--resolution", args->resolution_m, "Voxel size in metres")
-      ->capture_default_str();
-  map_cmd
-      ->add_option("--frames", args->frames,
-                   "Frames A:B (A inclusive, B exclusive; either may be empty)")
-      ->capture_default_str();
-  map_cmd->add_option("--stride", args->stride_px, "Keep every K-th pixel in x and y")
-      ->capture_default_str();
-  map_cmd
-      ->add_option("--max-range", args->max_range_m,
-                   "Rays longer than this only clear space (m; <= 0: off)")
-      ->capture_default_str();
-  map_cmd->add_option("--min-depth", args->min_depth_m, "Drop depth below this (m)")
-      ->capture_default_str();
-  map_cmd->add_option("--max-depth", args->max_depth_m, "Drop depth above this (m)")
-      ->capture_default_str();
-  map_cmd->add_option("--threads", args->threads, "Ray-casting threads")->capture_default_str();
-  map_cmd->add_option("--model", args->model,
-                      "Segmentation model name or file (default: mosaic_r3_scores if installed; "
-                      "see `sonomap models "
-                      "list`)");
-  map_cmd->add_flag("--no-labels", args->no_labels,
-                    "Map geometry and color only (no segmentation)");
-  map_cmd->add_flag("--no-crf", args->no_crf, "Skip the dense CRF after the CNN");
-  map_cmd->add_flag("--lab", args->lab,
-                    "CRF pairwise term in CIELAB (Bell et al. 2015) instead of RGB");
-  map_cmd->add_option("--cnn-threads", args->cnn_threads, "OpenCV DNN threads")
-      ->capture_default_str();
-  map_cmd->add_flag("--exact-rays", args->exact_rays,
-                    "Cast every point's free-space ray (OctoMap's semantics voxel for voxel; ~10x "
-                    "slower than the "
-                    "default, which casts one ray per octant of each endpoint voxel)");
-  map_cmd->callback([args] { runMap(*args); });
+  cmd->add_option("-o,--output", args->output_dir, "Output folder (created if needed)")->required();
+  cmd->add_option("--config", args->config_path,
+                  "YAML config (config/example.yaml lists every key); flags override it")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--resume", args->resume,
+                "Continue an interrupted run from the checkpoint in the output folder");
+  cmd->add_flag("--fresh", args->fresh, "Start over even if the output folder holds a checkpoint");
+  cmd->add_flag("--print-config", args->print_config,
+                "Print the effective config as YAML and exit");
+  MapArgs& a = *args;
+  option(cmd, a, "--frames", "Frames A:B (A inclusive, B exclusive; either may be empty)",
+         &MapConfig::input, &MapConfig::Input::frames);
+  option(cmd, a, "--stride", "Keep every K-th pixel in x and y", &MapConfig::input,
+         &MapConfig::Input::stride_px);
+  option(cmd, a, "--min-depth", "Drop depth below this (m)", &MapConfig::input,
+         &MapConfig::Input::min_depth_m);
+  option(cmd, a, "--max-depth", "Drop depth above this (m)", &MapConfig::input,
+         &MapConfig::Input::max_depth_m);
+  option(cmd, a, "--resolution", "Voxel size (m)", &MapConfig::map, &MapConfig::Map::resolution_m);
+  option(cmd, a, "--max-range", "Rays longer than this only clear space (m; <= 0: off)",
+         &MapConfig::map, &MapConfig::Map::max_range_m);
+  option(cmd, a, "--threads", "Ray-casting threads", &MapConfig::map, &MapConfig::Map::threads);
+  flag(cmd, a, "--exact-rays",
+       "Cast every point's free-space ray (OctoMap's result voxel for voxel; slower than the "
+       "default, one ray per octant of each endpoint voxel)",
+       &MapConfig::Map::exact_rays, &MapConfig::map, true);
+  option(cmd, a, "--max-memory", "Stop with an error when the map exceeds this (MiB; 0: off)",
+         &MapConfig::map, &MapConfig::Map::max_memory_mib);
+  option(cmd, a, "--model",
+         "Segmentation model name or file (default: mosaic_r3_scores if installed; see `sonomap "
+         "models list`)",
+         &MapConfig::perception, &MapConfig::Perception::model);
+  flag(cmd, a, "--no-labels", "Map geometry and color only (no segmentation)",
+       &MapConfig::Perception::enabled, &MapConfig::perception, false);
+  flag(cmd, a, "--no-crf", "Skip the dense CRF after the CNN", &MapConfig::Perception::crf,
+       &MapConfig::perception, false);
+  {
+    auto mode = std::make_shared<std::string>("rgb");
+    CLI::Option* opt =
+        cmd->add_option("--crf-mode", *mode,
+                        "CRF pairwise term: rgb (Kraehenbuehl & Koltun) or lab (CIELAB, Bell et "
+                        "al. 2015)")
+            ->check(CLI::IsMember({"rgb", "lab"}))
+            ->capture_default_str();
+    auto lab = std::make_shared<bool>(false);
+    cmd->add_flag("--lab", *lab, "Same as --crf-mode lab");
+    args->overrides.push_back([opt, lab, mode](MapConfig& c) {
+      if (opt->count() > 0) c.perception.crf_mode = *pipeline::parseCrfMode(*mode);
+      if (*lab) c.perception.crf_mode = pipeline::CrfMode::kLab;
+    });
+  }
+  option(cmd, a, "--cnn-threads", "OpenCV DNN threads", &MapConfig::perception,
+         &MapConfig::Perception::cnn_threads);
+  option(cmd, a, "--image-width", "Width of the image rebuilt from the cloud for segmentation",
+         &MapConfig::perception, &MapConfig::Perception::image_width_px);
+  option(cmd, a, "--image-height", "Height of that image", &MapConfig::perception,
+         &MapConfig::Perception::image_height_px);
+  flag(cmd, a, "--realtime",
+       "Real-time mode: geometry of every frame at the sensor rate, keyframes segmented in a "
+       "worker",
+       &MapConfig::Realtime::enabled, &MapConfig::realtime, true);
+  option(cmd, a, "--rate", "Real-time: sensor frame rate (Hz; 0: as fast as possible)",
+         &MapConfig::realtime, &MapConfig::Realtime::sensor_rate_hz);
+  option(cmd, a, "--keyframe-interval", "Real-time: a keyframe at least every N frames",
+         &MapConfig::realtime, &MapConfig::Realtime::keyframe_interval);
+  {
+    auto mesh = std::make_shared<std::string>("glb");
+    CLI::Option* opt = cmd->add_option("--mesh", *mesh, "Surface mesh format")
+                           ->check(CLI::IsMember({"none", "glb", "gltf", "obj"}))
+                           ->capture_default_str();
+    args->overrides.push_back([opt, mesh](MapConfig& c) {
+      if (opt->count() > 0) c.output.mesh = *pipeline::parseMeshFormat(*mesh);
+    });
+  }
+  option(cmd, a, "--render-frames", "Write figures (image, CNN, CRF) for these frame indices",
+         &MapConfig::output, &MapConfig::Output::render_frames);
+  flag(cmd, a, "--no-renders", "Skip the map renders (PNG)", &MapConfig::Output::render_map,
+       &MapConfig::output, false);
+  option(cmd, a, "--checkpoint-every", "Write a checkpoint every N frames (0: never)",
+         &MapConfig::checkpoint, &MapConfig::Checkpoint::every_frames);
+  cmd->callback([args] { runMap(*args); });
 
   auto path = std::make_shared<std::string>();
   CLI::App* info_cmd = app.add_subcommand(

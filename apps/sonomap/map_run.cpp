@@ -1,0 +1,220 @@
+#include "map_run.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "command.hpp"
+#include "sonomap/export/mesh_export.hpp"
+#include "sonomap/export/octomap_export.hpp"
+#include "sonomap/export/ply_export.hpp"
+#include "sonomap/map/map_file.hpp"
+#include "sonomap/perception/label_mapping.hpp"
+#include "sonomap/perception/model_manifest.hpp"
+#include "sonomap/render/annotate.hpp"
+#include "sonomap/render/camera.hpp"
+#include "sonomap/render/figures.hpp"
+
+namespace sonomap::app {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+}  // namespace
+
+Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
+    const pipeline::MapConfig::Perception& config, const std::string& command) {
+  if (!config.enabled) return std::shared_ptr<PerceptionLabeling>();
+  const std::string name = config.model.empty() ? perception::kDefaultModelName : config.model;
+  auto info = perception::resolveModel(name, {userModelsDir()});
+  if (!info && config.model.empty()) {
+    std::fprintf(stderr,
+                 "%s: warning: default model not available (%s); mapping geometry and color only "
+                 "(pass --model, or --no-labels to silence this)\n",
+                 command.c_str(), info.error().message.c_str());
+    return std::shared_ptr<PerceptionLabeling>();
+  }
+  if (!info) return info.error();
+  std::shared_ptr<PerceptionLabeling> labeling(new PerceptionLabeling());
+  auto mapping =
+      perception::loadLabelMappingFor(info->manifest.label_set, info->manifest.num_classes);
+  if (!mapping) return mapping.error();
+  labeling->mapping_ = std::move(*mapping);
+  perception::OnnxSegmenterOptions seg_options;
+  seg_options.num_threads = config.cnn_threads;
+  auto segmenter = perception::createOnnxSegmenter(*info, seg_options);
+  if (!segmenter) return segmenter.error();
+  labeling->segmenter_ = std::move(*segmenter);
+  auto& o = labeling->options_;
+  o.projection.width_px = config.image_width_px;
+  o.projection.height_px = config.image_height_px;
+  o.use_crf = config.crf;
+  o.crf.crf.iterations = config.crf_iterations;
+  o.crf.crf.pairwise = config.crf_mode == pipeline::CrfMode::kLab
+                           ? perception::CrfPairwise::kLabBell
+                           : perception::CrfPairwise::kRgbBilateral;
+  labeling->model_name_ = info->manifest.name;
+  return labeling;
+}
+
+std::string PerceptionLabeling::description() const {
+  std::string crf = "no CRF";
+  if (options_.use_crf) {
+    crf = options_.crf.crf.pairwise == perception::CrfPairwise::kLabBell
+              ? "dense CRF (CIELAB, Bell et al.)"
+              : "dense CRF (RGB)";
+  }
+  return fmt::format("{} on {}x{} images rebuilt from the cloud, {}", model_name_,
+                     options_.projection.width_px, options_.projection.height_px, crf);
+}
+
+perception::PerceptionTimes PerceptionLabeling::totals() const {
+  std::lock_guard lock(mutex_);
+  return totals_;
+}
+std::size_t PerceptionLabeling::frames() const {
+  std::lock_guard lock(mutex_);
+  return frames_;
+}
+std::vector<std::string> PerceptionLabeling::figuresWritten() const {
+  std::lock_guard lock(mutex_);
+  return figures_;
+}
+
+Status PerceptionLabeling::label(const Frame& frame, PointCloud& cloud_S, bool figure,
+                                 const std::filesystem::path& frames_dir) {
+  std::unique_lock lock(mutex_);  // one network; the totals
+  perception::CloudSegmentationOptions options = options_;
+  options.keep_before_crf = figure;
+  auto result = perception::segmentCloud(cloud_S, frame.intrinsics, *segmenter_, mapping_, options);
+  if (!result) return makeError("frame {}: {}", frame.index, result.error().message);
+  const auto& t = result->times;
+  totals_.projection_ms += t.projection_ms;
+  totals_.hole_filling_ms += t.hole_filling_ms;
+  totals_.cnn_ms += t.cnn_ms;
+  totals_.crf_ms += t.crf_ms;
+  totals_.labeling_ms += t.labeling_ms;
+  ++frames_;
+  if (!figure) return {};
+  render::FramePanelOptions panel;
+  panel.title = fmt::format("frame {} ({})", frame.index, model_name_);
+  auto image =
+      render::renderFramePanels(result->image, result->before_crf ? &*result->before_crf : nullptr,
+                                result->segmentation, panel);
+  if (!image) return makeError("frame {}: figure: {}", frame.index, image.error().message);
+  const std::string name = fmt::format("frame_{:06d}.png", frame.index);
+  std::error_code ec;
+  std::filesystem::create_directories(frames_dir, ec);
+  if (Status s = render::writePng(*image, frames_dir / name); !s) return s;
+  figures_.push_back((frames_dir.filename() / name).string());
+  return {};
+}
+
+pipeline::CloudLabeler PerceptionLabeling::labeler(std::set<std::size_t> render_frames,
+                                                   std::filesystem::path frames_dir) {
+  return [this, render_frames = std::move(render_frames), frames_dir = std::move(frames_dir)](
+             const Frame& frame, PointCloud& cloud_S) -> Status {
+    return label(frame, cloud_S, render_frames.contains(frame.index), frames_dir);
+  };
+}
+
+Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& m,
+                                     const pipeline::MapConfig::Output& output,
+                                     const std::filesystem::path& dir) {
+  MapOutputs out;
+  const auto timed = [&out](const std::string& what, const auto& write) -> Status {
+    const auto start = Clock::now();
+    Status s = write();
+    out.seconds.emplace_back(what, secondsSince(start));
+    return s;
+  };
+  const auto file = [&out, &dir](const std::string& name) {
+    out.files.push_back(name);
+    return dir / name;
+  };
+  if (Status s = timed("map.smap", [&] { return map::saveMap(m, file("map.smap")); }); !s) {
+    return s.error();
+  }
+  if (output.ply) {
+    Status s = timed("PLY", [&]() -> Status {
+      using exporting::PlyEncoding;
+      if (Status r =
+              exporting::exportPly(m, file("map.ply"), {PlyEncoding::kBinaryLittleEndian, false});
+          !r) {
+        return r;
+      }
+      return exporting::exportPly(m, file("map_material.ply"),
+                                  {PlyEncoding::kBinaryLittleEndian, true});
+    });
+    if (!s) return s.error();
+  }
+  if (output.octomap) {
+    Status s = timed("OctoMap .ot", [&]() -> Status {
+      using exporting::OctomapColoring;
+      if (Status r = exporting::exportOctomap(m, file("map.ot"), {OctomapColoring::kRgb, true});
+          !r) {
+        return r;
+      }
+      return exporting::exportOctomap(m, file("map_material.ot"),
+                                      {OctomapColoring::kMaterial, true});
+    });
+    if (!s) return s.error();
+  }
+  if (output.mesh != pipeline::MeshFormat::kNone || output.acoustics) {
+    auto db = acoustics::MaterialDatabase::loadDefault();
+    if (!db) return db.error();
+    const auto assignment = acoustics::MaterialAssignment::paperDefault();
+    if (output.mesh != pipeline::MeshFormat::kNone) {
+      Status s = timed("mesh", [&]() -> Status {
+        auto mesh = exporting::extractSurfaceMesh(m, assignment);
+        if (!mesh) return mesh.error();
+        return exporting::writeSurfaceMesh(
+            *mesh, *db, file(fmt::format("map.{}", pipeline::toString(output.mesh))));
+      });
+      if (!s) return s.error();
+    }
+    if (output.acoustics) {
+      Status s = timed("acoustics.json", [&]() -> Status {
+        auto report = acoustics::analyzeRoom(m, *db, assignment);
+        if (!report) return report.error();
+        out.report = std::move(*report);
+        return acoustics::writeReportJson(*out.report, file("acoustics.json"));
+      });
+      if (!s) return s.error();
+    }
+  }
+  if (output.render_map && m.occupiedBounds()) {
+    Status s = timed("renders", [&]() -> Status {
+      for (const auto mode : {render::MapColoring::kColor, render::MapColoring::kMaterial}) {
+        render::MapFigureOptions figure;
+        figure.view.mode = mode;
+        auto camera = render::defaultMapCamera(m, output.render_width_px, output.render_height_px,
+                                               output.view_azimuth_deg, output.view_elevation_deg);
+        if (!camera) return camera.error();
+        auto image = render::renderMapFigure(m, *camera, figure);
+        if (!image) return image.error();
+        const char* name =
+            mode == render::MapColoring::kColor ? "map_color.png" : "map_material.png";
+        if (Status r = render::writePng(*image, file(name)); !r) return r;
+      }
+      return {};
+    });
+    if (!s) return s.error();
+  }
+  return out;
+}
+
+std::size_t peakResidentBytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6)) * 1024;  // kB
+  }
+  return 0;
+}
+
+}  // namespace sonomap::app

@@ -1,0 +1,76 @@
+#pragma once
+// The parts of a mapping run that `sonomap map`, `sonomap demo` and `sonomap bench pipeline`
+// share: the perception chain as a pipeline labeler, and the outputs written after mapping.
+
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "sonomap/acoustics/room_acoustics.hpp"
+#include "sonomap/map/voxel_map.hpp"
+#include "sonomap/perception/cloud_segmentation.hpp"
+#include "sonomap/perception/segmenter.hpp"
+#include "sonomap/pipeline/geometry_mapping.hpp"
+#include "sonomap/pipeline/map_config.hpp"
+
+namespace sonomap::app {
+
+/// The perception chain (project, fill holes, CNN, categories, CRF, points) with running totals
+/// of its stage times. Thread-safe: one frame at a time goes through the network.
+class PerceptionLabeling {
+ public:
+  /// The model named in `config` (or the default one). nullptr with a warning on stderr when
+  /// labels are off or the default model is not installed; a named model that cannot be loaded
+  /// is an error.
+  static Expected<std::shared_ptr<PerceptionLabeling>> create(
+      const pipeline::MapConfig::Perception& config, const std::string& command);
+
+  /// The labeler for the pipeline. Frames whose index is in `render_frames` also get a figure
+  /// (image, CNN, CRF) written to `frames_dir`/frame_NNNNNN.png.
+  [[nodiscard]] pipeline::CloudLabeler labeler(std::set<std::size_t> render_frames = {},
+                                               std::filesystem::path frames_dir = {});
+
+  [[nodiscard]] std::string description() const;
+  [[nodiscard]] perception::PerceptionTimes totals() const;
+  [[nodiscard]] std::size_t frames() const;
+  [[nodiscard]] std::vector<std::string> figuresWritten() const;
+
+ private:
+  PerceptionLabeling() = default;
+  Status label(const Frame& frame, PointCloud& cloud_S, bool figure,
+               const std::filesystem::path& frames_dir);
+
+  std::unique_ptr<perception::Segmenter> segmenter_;
+  perception::LabelMapping mapping_;
+  perception::CloudSegmentationOptions options_;
+  std::string model_name_;
+  mutable std::mutex mutex_;
+  perception::PerceptionTimes totals_;
+  std::size_t frames_ = 0;
+  std::vector<std::string> figures_;
+};
+
+/// What writeMapOutputs wrote and how long each took.
+struct MapOutputs {
+  std::vector<std::string> files;                       ///< file names inside the folder
+  std::vector<std::pair<std::string, double>> seconds;  ///< per output
+  std::optional<acoustics::RoomAcousticsReport> report;
+};
+
+/// Writes map.smap and, as `output` selects, map.ply + map_material.ply, map.ot +
+/// map_material.ot, the surface mesh with materials (map.glb / .gltf / .obj), acoustics.json and
+/// the map renders (map_color.png, map_material.png). Every file is written atomically.
+[[nodiscard]] Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& map,
+                                                   const pipeline::MapConfig::Output& output,
+                                                   const std::filesystem::path& dir);
+
+/// Peak resident memory of this process (VmHWM), bytes; 0 if unknown.
+[[nodiscard]] std::size_t peakResidentBytes();
+
+}  // namespace sonomap::app
