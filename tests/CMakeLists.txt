@@ -24,3 +24,5 @@ foreach(dir unit/core unit/io unit/perception unit/map unit/acoustics unit/expor
     add_subdirectory(${dir})
   endif()
 endforeach()
+# The web viewer (label web): sonomap view over HTTP, the three.js viewer in headless Chromium.
+add_subdirectory(web)
