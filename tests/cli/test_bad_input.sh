@@ -113,7 +113,8 @@ for value in 0 65535; do
   seven z "$value"
   out=$(map z 2>&1)
   rc=$?
-  if [ $rc -eq 0 ] && grep -q "^map: 0 occupied, 0 free voxels" <<<"$out"; then
+  if [ $rc -eq 0 ] && grep -q "^map: 0 occupied, 0 free voxels" <<<"$out" &&
+    grep -q "^points 0 (invalid depth 6144," <<<"$out"; then
     ok "depth all $value: exits 0, empty map reported"
   else
     fail "depth all $value: exits 0, empty map reported (exit $rc)"
