@@ -5,6 +5,7 @@
 #include <limits>
 #include <thread>
 
+#include "dda_lanes.hpp"
 #include "sonomap/map/ray_traversal.hpp"
 
 namespace sonomap::map {
@@ -44,6 +45,11 @@ void ScanScratch::clear() {
 
 int ScanScratch::findSlot(const VoxelKey& b) const {
   if (dense_) {
+    if (b.x < min_block_.x || b.y < min_block_.y || b.z < min_block_.z ||
+        b.x - min_block_.x >= dims_x_ || b.y - min_block_.y >= dims_y_ ||
+        b.z - min_block_.z >= dims_z_) {
+      return -1;
+    }
     const std::int64_t i =
         ((std::int64_t{b.z} - min_block_.z) * dims_y_ + (b.y - min_block_.y)) * dims_x_ +
         (b.x - min_block_.x);
@@ -85,8 +91,9 @@ std::uint8_t* ScanScratch::counters(int slot) {
 
 bool DenseFreeGrid::reset(const VoxelKey& min_key, const VoxelKey& max_key,
                           std::size_t max_voxels) {
-  const VoxelKey lo = blockKeyOf(min_key);
-  const VoxelKey hi = blockKeyOf(max_key);
+  // One voxel of margin: rounding can carry a walk one voxel past its segment's box.
+  const VoxelKey lo = blockKeyOf({min_key.x - 1, min_key.y - 1, min_key.z - 1});
+  const VoxelKey hi = blockKeyOf({max_key.x + 1, max_key.y + 1, max_key.z + 1});
   const std::int64_t nx = (std::int64_t{hi.x} - lo.x + 1) * kBlockSize;
   const std::int64_t ny = (std::int64_t{hi.y} - lo.y + 1) * kBlockSize;
   const std::int64_t nz = (std::int64_t{hi.z} - lo.z + 1) * kBlockSize;
@@ -122,24 +129,39 @@ void DenseFreeGrid::gatherInto(std::int64_t bx, std::int64_t by, std::int64_t bz
 
 namespace {
 
-// Dense path: the DDA's own axis tells which stride to add, so a step costs one add and one OR.
+// Dense path: four rays stepped together (dda_lanes.hpp); a step costs one add to a linear
+// index and one OR, with no branch on the axis.
 void traverseRaysDense(std::span<const RayEnd> rays, const Eigen::Vector3f& origin,
                        double resolution, double inv_resolution, DenseFreeGrid& grid) {
   const std::int64_t stride[3] = {grid.stride(0), grid.stride(1), grid.stride(2)};
   const VoxelKey origin_key = pointToKey(origin, inv_resolution);
-  for (const RayEnd& ray : rays) {
-    RayDda dda;
-    if (!dda.init(origin, ray.end, origin_key, ray.key, resolution)) continue;
-    const std::int64_t delta[3] = {dda.step[0] * stride[0], dda.step[1] * stride[1],
-                                   dda.step[2] * stride[2]};
-    std::int64_t index = grid.linearIndex(dda.current);
-    grid.set(index);
-    int axis;
-    while ((axis = dda.advance()) >= 0) {
-      index += delta[axis];
-      grid.set(index);
+  const std::int32_t origin_k[3] = {origin_key.x, origin_key.y, origin_key.z};
+  const std::int64_t origin_index = grid.linearIndex(origin_k);
+  std::size_t next_ray = 0;
+  bool any = false;
+  auto next = [&](detail::LaneRay& lane) {
+    while (next_ray < rays.size()) {
+      const RayEnd& ray = rays[next_ray++];
+      RayDda dda;
+      if (!dda.init(origin, ray.end, origin_key, ray.key, resolution)) continue;
+      any = true;
+      for (int i = 0; i < 3; ++i) {
+        lane.t_max[i] = dda.t_max[i];
+        lane.t_delta[i] = dda.t_delta[i];
+        lane.delta[i] = dda.step[i] * stride[i];
+      }
+      lane.length = dda.length;
+      lane.index = origin_index;
+      lane.target = grid.linearIndex(dda.target);
+      return true;
     }
-  }
+    return false;
+  };
+  std::uint64_t* bits = grid.words();
+  detail::walkLanes(next, [bits](std::int64_t i) {
+    bits[static_cast<std::size_t>(i >> 6)] |= std::uint64_t{1} << (i & 63);
+  });
+  if (any) grid.set(origin_index);  // the first voxel of every ray
 }
 
 // Sets the free bits of the voxels rays cross, caching the current block's slot since

@@ -68,6 +68,7 @@ class DenseFreeGrid {
   [[nodiscard]] std::int64_t stride(int axis) const {
     return axis == 0 ? 1 : (axis == 1 ? nx_ : nx_ * ny_);
   }
+  [[nodiscard]] std::uint64_t* words() { return bits_.data(); }
   void set(std::int64_t i) {
     bits_[static_cast<std::size_t>(i >> 6)] |= std::uint64_t{1} << (i & 63);
   }
