@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -122,8 +123,10 @@ Camera orbitCamera(const Eigen::Vector3d& target_W, const OrbitView& view, int w
 
 Expected<Camera> defaultMapCamera(const map::VoxelMap& map, int width_px, int height_px,
                                   double azimuth_deg, double elevation_deg) {
+  MapViewOptions view;
+  if (const auto up = estimateUpAxis(map)) view.up_W = *up;
   return defaultMapCamera(map, width_px, height_px, OrbitView{azimuth_deg, elevation_deg, 0.0},
-                          MapViewOptions{});
+                          view);
 }
 
 Expected<Camera> defaultMapCamera(const map::VoxelMap& map, int width_px, int height_px,
@@ -144,45 +147,66 @@ Expected<Camera> defaultMapCamera(const map::VoxelMap& map, int width_px, int he
   if (!view.up_W.allFinite() || view.up_W.norm() < 1e-12) {
     return makeError("camera: up vector must be finite and non-zero");
   }
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  std::size_t visible = 0;
+  std::vector<Eigen::Vector3d> centers;
   map.forEachOccupied([&](const map::VoxelView& v) {
     const Eigen::Vector3d c = map.centerOf(v.key);
-    if (!view.visible(v, c)) return;
+    if (view.visible(v, c)) centers.push_back(c);
+  });
+  if (centers.empty()) return makeError("camera: the map has no visible occupied voxel to frame");
+  Eigen::Vector3d lo = centers.front();
+  Eigen::Vector3d hi = lo;
+  for (const auto& c : centers) {
     lo = lo.cwiseMin(c);
     hi = hi.cwiseMax(c);
-    ++visible;
-  });
-  if (visible == 0) return makeError("camera: the map has no visible occupied voxel to frame");
-  const double h = 0.5 * map.resolution_m();
-  lo.array() -= h;
-  hi.array() += h;
-  const Eigen::Vector3d center = 0.5 * (lo + hi);
+  }
+  Eigen::Vector3d target = 0.5 * (lo + hi);
 
   OrbitView o = orbit;
   o.distance_m = 1.0;
-  Camera camera = orbitCamera(center, o, width_px, height_px, vertical_fov_deg, view.up_W);
+  const Camera oriented = orbitCamera(target, o, width_px, height_px, vertical_fov_deg, view.up_W);
   Eigen::Vector3d forward;
   Eigen::Vector3d right;
   Eigen::Vector3d down;
-  basis(camera.target_W - camera.eye_W, camera.up_W.normalized(), forward, right, down);
+  basis(oriented.target_W - oriented.eye_W, oriented.up_W.normalized(), forward, right, down);
   const double tan_v = std::tan(0.5 * vertical_fov_deg * kDegToRad) * (1.0 - margin);
   const double tan_h = tan_v * static_cast<double>(width_px) / static_cast<double>(height_px);
-  // Eye = center - distance * forward; a corner p has depth dot(p - center, forward) + distance
-  // and lateral offsets independent of the distance, so the smallest distance that keeps every
-  // corner inside the (margin-reduced) frustum is a max over the corners.
+  // Voxel corners stick out of the centers by at most h * sqrt(3) in any direction.
+  const double h = 0.5 * std::sqrt(3.0) * map.resolution_m();
+  // Eye = target - distance * forward. A point p with offset d = p - target has depth
+  // dot(d, forward) + distance and lateral offsets independent of the distance, so the smallest
+  // distance that keeps every point inside the (margin-reduced) frustum is a max over the points.
+  // The target is then moved sideways so the projected extent is centered, and the distance
+  // recomputed (a few rounds converge).
   double distance = 0.0;
-  for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector3d p((i & 1) ? hi.x() : lo.x(), (i & 2) ? hi.y() : lo.y(),
-                            (i & 4) ? hi.z() : lo.z());
-    const Eigen::Vector3d d = p - center;
-    const double need =
-        std::max(std::abs(d.dot(right)) / tan_h, std::abs(d.dot(down)) / tan_v) - d.dot(forward);
-    distance = std::max(distance, need);
+  for (int round = 0; round < 4; ++round) {
+    distance = 0.0;
+    for (const auto& p : centers) {
+      const Eigen::Vector3d d = p - target;
+      const double need =
+          std::max((std::abs(d.dot(right)) + h) / tan_h, (std::abs(d.dot(down)) + h) / tan_v) -
+          d.dot(forward) + h;
+      distance = std::max(distance, need);
+    }
+    distance = std::max(distance, 4.0 * map.resolution_m());
+    if (round == 3) break;
+    const Eigen::Vector3d eye = target - distance * forward;
+    double min_x = std::numeric_limits<double>::infinity();
+    double max_x = -min_x;
+    double min_y = min_x;
+    double max_y = -min_x;
+    for (const auto& p : centers) {
+      const Eigen::Vector3d d = p - eye;
+      const double z = std::max(d.dot(forward), 1e-6);
+      min_x = std::min(min_x, d.dot(right) / z);
+      max_x = std::max(max_x, d.dot(right) / z);
+      min_y = std::min(min_y, d.dot(down) / z);
+      max_y = std::max(max_y, d.dot(down) / z);
+    }
+    // Shift along the image axes by the extent's center offset, at the target's depth.
+    target += distance * (0.5 * (min_x + max_x) * right + 0.5 * (min_y + max_y) * down);
   }
-  distance = std::max(distance, 2.0 * map.resolution_m());
   o.distance_m = orbit.distance_m > 0.0 ? orbit.distance_m : distance;
+  const Eigen::Vector3d center = target;
   return orbitCamera(center, o, width_px, height_px, vertical_fov_deg, view.up_W);
 }
 

@@ -20,14 +20,13 @@ std::string defaultMapCaption(const map::VoxelMap& map, const MapFigureOptions& 
                   map.resolution_m() * 100.0, stats.drawn_voxels);
   std::vector<std::string> hidden;
   for (const std::uint8_t c : options.view.hide_categories) hidden.emplace_back(categoryName(c));
-  if (!hidden.empty()) {
-    caption += fmt::format("; hidden: {}", fmt::join(hidden, ", "));
-    if (hidden.size() == 1 && hidden.front() == "ceiling") caption += " (cut away to see inside)";
-  }
   if (!std::isnan(options.view.hide_above_m)) {
-    caption += fmt::format("; voxels above {:.2f} m hidden", options.view.hide_above_m);
+    hidden.push_back(fmt::format("voxels above {:.2f} m", options.view.hide_above_m));
   }
-  if (stats.hidden_voxels > 0) caption += fmt::format(" ({} voxels)", stats.hidden_voxels);
+  if (!hidden.empty()) {
+    caption += fmt::format("; {} hidden ({} voxels, cut away to see inside)",
+                           fmt::join(hidden, ", "), stats.hidden_voxels);
+  }
   return caption;
 }
 

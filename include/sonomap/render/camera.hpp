@@ -65,10 +65,13 @@ struct OrbitView {
                                  int width_px, int height_px, double vertical_fov_deg = 45.0,
                                  const Eigen::Vector3d& up_W = Eigen::Vector3d::UnitZ());
 
-/// A camera at `azimuth_deg` / `elevation_deg` around the center of the voxels `view` would draw
-/// (hidden ones excluded; up = view.up_W), at the distance that fits their bounding box into the
-/// image with `margin` (fraction of the image half-size left free on each side). Errors: no
-/// visible voxel, bad image size or angles.
+/// A camera at `azimuth_deg` / `elevation_deg` (OrbitView) around the voxels `view` would draw
+/// (hidden ones excluded; up = view.up_W), at the smallest distance that keeps every drawn voxel
+/// inside the image with `margin` (fraction of the image half-size left free on each side), the
+/// target shifted so the map is centered in the image. An orbit distance > 0 is used as given.
+/// The 5-argument form uses the default MapViewOptions (ceiling hidden) with up from
+/// estimateUpAxis(map) (the labelled floor's normal), +z when the map has no floor/ceiling labels.
+/// Errors: no visible voxel, bad image size, angles, fov or margin.
 [[nodiscard]] Expected<Camera> defaultMapCamera(const map::VoxelMap& map, int width_px,
                                                 int height_px, double azimuth_deg = -60.0,
                                                 double elevation_deg = 55.0);

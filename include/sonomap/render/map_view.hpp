@@ -45,8 +45,8 @@ struct MapViewOptions {
   bool shading = true;
   /// Lambert shading: ambient share and the light direction in the camera frame (x right, y
   /// down, z forward; the vector points towards the light).
-  float ambient = 0.45f;
-  Eigen::Vector3d light_C = Eigen::Vector3d(-0.35, -0.75, -0.55);
+  float ambient = 0.5f;
+  Eigen::Vector3d light_C = Eigen::Vector3d(-0.25, -0.2, -0.95);
 
   /// True if a voxel is drawn under these options.
   [[nodiscard]] bool visible(const map::VoxelView& voxel, const Eigen::Vector3d& center_W) const;
