@@ -260,6 +260,7 @@ function pick(clientX, clientY) {
 function showPick(result) {
   api.lastPick = result ? { ...result, worldPoint: undefined } : null;
   $('pick').dataset.picked = String(Boolean(result));
+  $('pick').dataset.count = String(Number($('pick').dataset.count ?? 0) + 1);
   $('pick-empty').hidden = Boolean(result);
   $('pick-details').hidden = !result;
   $('pick-absorption').hidden = !result;
@@ -279,8 +280,10 @@ function showPick(result) {
   $('pick-position').textContent = result.point.map((x) => x.toFixed(2)).join(', ') + ' m';
   const table = $('pick-absorption');
   if (result.absorption) {
-    const bands = result.absorption.bands_hz;
-    const coefs = result.absorption.coefficients;
+    // Only the bands with data (the database may have 63 Hz / 8 kHz gaps).
+    const keep = result.absorption.coefficients.map((a) => a !== null && a !== undefined);
+    const bands = result.absorption.bands_hz.filter((_, i) => keep[i]);
+    const coefs = result.absorption.coefficients.filter((_, i) => keep[i]);
     table.innerHTML =
       `<caption>absorption coefficient per octave band</caption>` +
       `<tr><th>Hz</th>${bands.map((b) => `<th>${bandLabel(b)}</th>`).join('')}</tr>` +
@@ -323,12 +326,11 @@ function buildLegend(report) {
     li.dataset.material = m.name;
     li.dataset.categories = m.categories.join(',');
     li.dataset.area = String(m.area_m2);
-    li.title = 'click to hide / show';
     li.innerHTML =
       `<span class="swatches">${ids.map((id) => `<span class="swatch" style="background:${categoryCss(id)}"></span>`).join('')}</span>` +
       `<span class="name"><span class="material">${m.name}</span><span class="categories">${m.categories.join(', ')}</span></span>` +
-      `<span class="area" data-testid="legend-area">${fmt(m.area_m2, 1)} m²</span>` +
-      `<span class="bar" style="width:${Math.min(100, (100 * m.area_m2) / total).toFixed(1)}%"></span>`;
+      `<span class="area" data-testid="legend-area">${fmt(m.area_m2, 1)} m²</span>`;
+    li.title = `${((100 * m.area_m2) / total).toFixed(1)} % of the surface; click to hide / show`;
     li.addEventListener('click', () => {
       const hidden = li.classList.toggle('hidden');
       for (const s of surfaces) {
