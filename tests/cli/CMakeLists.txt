@@ -7,3 +7,8 @@ set_tests_properties(Cli.MapInfoDemoAndErrors PROPERTIES LABELS cli TIMEOUT 600)
 add_test(NAME Cli.BadInput
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_bad_input.sh $<TARGET_FILE:sonomap> ${PROJECT_SOURCE_DIR}/../shared)
 set_tests_properties(Cli.BadInput PROPERTIES LABELS cli TIMEOUT 600)
+
+# sonomap render / render-frames: PNG outputs, sizes and error paths (docs/renders.md).
+add_test(NAME Cli.Render
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.sh $<TARGET_FILE:sonomap>)
+set_tests_properties(Cli.Render PROPERTIES LABELS cli TIMEOUT 600)
