@@ -129,6 +129,31 @@ void DenseFreeGrid::gatherInto(std::int64_t bx, std::int64_t by, std::int64_t bz
 
 namespace {
 
+// Finite test without Eigen's (p - p) temporary.
+[[nodiscard]] inline bool isFinite(const Eigen::Vector3f& p) {
+  return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
+}
+
+// pointToKey with a truncating conversion and a correction instead of std::floor (SSE2 has no
+// rounding instruction); equal to coordToKey for every finite coordinate in key range.
+[[nodiscard]] inline std::int32_t fastCoordToKey(double c, double inv_resolution) {
+  const double v = inv_resolution * c;
+  const auto t = static_cast<std::int64_t>(v);
+  return static_cast<std::int32_t>(t - (v < static_cast<double>(t) ? 1 : 0));
+}
+[[nodiscard]] inline VoxelKey fastKey(const Eigen::Vector3f& p, double inv_resolution) {
+  return {fastCoordToKey(static_cast<double>(p.x()), inv_resolution),
+          fastCoordToKey(static_cast<double>(p.y()), inv_resolution),
+          fastCoordToKey(static_cast<double>(p.z()), inv_resolution)};
+}
+
+// Capacity kept between scans; grows by half again so that scans of slowly growing size do
+// not reallocate (and page-fault) every time.
+template <typename T>
+void reserveAtLeast(std::vector<T>& v, std::size_t n) {
+  if (v.capacity() < n) v.reserve(n + n / 2);
+}
+
 // Dense path: four rays stepped together (dda_lanes.hpp); a step costs one add to a linear
 // index and one OR, with no branch on the axis.
 void traverseRaysDense(std::span<const RayEnd> rays, const Eigen::Vector3f& origin,
@@ -196,75 +221,107 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
     return stats;
   }
 
-  // Pass 1: classify points, collect ray ends and the key bounds of everything a ray can touch.
-  rays_.clear();
-  hit_points_.clear();
-  hit_keys_.clear();
-  rays_.reserve(cloud_W.size());
-  hit_points_.reserve(cloud_W.size());
-  hit_keys_.reserve(cloud_W.size());
+  // Pass 1: the key bounds of everything a ray can touch: the finite points and the origin,
+  // clipped to the max-range cube around the origin (truncated ends lie inside both).
+  const std::size_t n = cloud_W.size();
+  const Eigen::Vector3f* points = cloud_W.points.data();
   Eigen::Vector3f lo = origin_W;
   Eigen::Vector3f hi = origin_W;
-  for (std::size_t i = 0; i < cloud_W.size(); ++i) {
-    const Eigen::Vector3f& p = cloud_W.points[i];
-    if (!p.allFinite()) {
-      ++stats.skipped_nonfinite;
-      continue;
-    }
-    Eigen::Vector3f end = p;
-    const bool beyond = limited && rayLength(origin_W, p) > options.max_range_m;
-    if (beyond) {
-      end = truncateRay(origin_W, p, options.max_range_m);
-      ++stats.beyond_max_range;
-    }
-    const VoxelKey key = pointToKey(end, inv_resolution);
-    if (!beyond) {
-      hit_points_.push_back(static_cast<std::uint32_t>(i));
-      hit_keys_.push_back(key);
-    }
-    rays_.push_back({end, key});
-    lo = lo.cwiseMin(end);
-    hi = hi.cwiseMax(end);
+  std::size_t finite = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& p = points[i];
+    if (!isFinite(p)) continue;
+    ++finite;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
   }
-  if (rays_.empty()) return stats;
+  stats.skipped_nonfinite = n - finite;
+  if (finite == 0) return stats;
+  VoxelKey min_key = pointToKey(lo, inv_resolution);
+  VoxelKey max_key = pointToKey(hi, inv_resolution);
+  if (limited) {
+    const VoxelKey reach_lo = pointToKey(
+        Eigen::Vector3d(origin_W.cast<double>().array() - options.max_range_m), inv_resolution);
+    const VoxelKey reach_hi = pointToKey(
+        Eigen::Vector3d(origin_W.cast<double>().array() + options.max_range_m), inv_resolution);
+    // One voxel of slack on each side for the float rounding of truncated ends.
+    min_key = {std::max(min_key.x, reach_lo.x) - 1, std::max(min_key.y, reach_lo.y) - 1,
+               std::max(min_key.z, reach_lo.z) - 1};
+    max_key = {std::min(max_key.x, reach_hi.x) + 1, std::min(max_key.y, reach_hi.y) + 1,
+               std::min(max_key.z, reach_hi.z) + 1};
+  }
 
   const int threads = std::clamp(options.threads, 1, 64);
   if (scratch_.size() < static_cast<std::size_t>(threads)) scratch_.resize(threads);
-  const VoxelKey min_key = pointToKey(lo, inv_resolution);
-  const VoxelKey max_key = pointToKey(hi, inv_resolution);
   for (int t = 0; t < threads; ++t) scratch_[t].reset(min_key, max_key);
   ScanScratch& primary = scratch_[0];
 
-  // Pass 2: endpoint voxels.
-  for (const VoxelKey& key : hit_keys_) {
-    primary.hitMask(primary.slotFor(blockKeyOf(key))).set(localIndexOf(key));
-  }
-
-  // Optional ray subsampling, stratified: each endpoint voxel is split into 2x2x2 cells and the
+  // Pass 2, one sweep in cloud order: endpoint voxels into the hit masks, ray ends, and the
+  // optional ray subsampling, stratified: each endpoint voxel is split into 2x2x2 cells and the
   // first ray (in cloud order) ending in each cell is kept, so the kept rays of a voxel spread
   // over the bundle of rays that end in it.
-  if (options.ray_subsampling == RaySubsampling::kPerEndpointOctant) {
-    std::size_t kept = 0;
-    VoxelKey cached_block{std::numeric_limits<std::int32_t>::min(), 0, 0};
-    std::uint8_t* taken = nullptr;
+  const bool has_colors = cloud_W.colors.size() == n;
+  const bool has_categories = cloud_W.categories.size() == n;
+  const bool keep_hits = has_colors || has_categories;
+  const bool octants = options.ray_subsampling == RaySubsampling::kPerEndpointOctant;
+  rays_.clear();
+  hit_points_.clear();
+  hit_keys_.clear();
+  reserveAtLeast(rays_, finite);
+  if (keep_hits) {
+    reserveAtLeast(hit_points_, finite);
+    reserveAtLeast(hit_keys_, finite);
+  }
+  {
     const double inv_half = 2.0 * inv_resolution;
-    for (const RayEnd& ray : rays_) {
-      const VoxelKey& key = ray.key;
-      const VoxelKey half = pointToKey(ray.end, inv_half);
-      const int octant = (half.x & 1) | ((half.y & 1) << 1) | ((half.z & 1) << 2);
+    VoxelKey cached_block{std::numeric_limits<std::int32_t>::min(), 0, 0};
+    int slot = -1;
+    BlockMask* hit_mask = nullptr;
+    std::uint8_t* taken = nullptr;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3f& p = points[i];
+      if (!isFinite(p)) continue;
+      Eigen::Vector3f end = p;
+      const bool beyond = limited && rayLength(origin_W, p) > options.max_range_m;
+      if (beyond) {
+        end = truncateRay(origin_W, p, options.max_range_m);
+        ++stats.beyond_max_range;
+      }
+      // The key at half the voxel size gives the octant; floor(2x) >> 1 == floor(x) exactly
+      // (scaling by 2 is exact in binary floating point).
+      VoxelKey key;
+      int octant = 0;
+      if (octants) {
+        const VoxelKey half = fastKey(end, inv_half);
+        key = {half.x >> 1, half.y >> 1, half.z >> 1};
+        octant = (half.x & 1) | ((half.y & 1) << 1) | ((half.z & 1) << 2);
+      } else {
+        key = fastKey(end, inv_resolution);
+      }
       const VoxelKey block = blockKeyOf(key);
       if (block != cached_block) {
         cached_block = block;
-        taken = primary.counters(primary.slotFor(block));
+        slot = primary.slotFor(block);
+        hit_mask = &primary.hitMask(slot);
+        taken = nullptr;
       }
-      std::uint8_t& bits = taken[localIndexOf(key)];
-      const auto bit = static_cast<std::uint8_t>(1u << octant);
-      if ((bits & bit) == 0) {
+      const int local = localIndexOf(key);
+      if (!beyond) {
+        hit_mask->set(local);
+        if (keep_hits) {
+          hit_points_.push_back(static_cast<std::uint32_t>(i));
+          hit_keys_.push_back(key);
+        }
+      }
+      if (octants) {
+        if (taken == nullptr) taken = primary.counters(slot);
+        std::uint8_t& bits = taken[local];
+        const auto bit = static_cast<std::uint8_t>(1u << octant);
+        if ((bits & bit) != 0) continue;
         bits = static_cast<std::uint8_t>(bits | bit);
-        rays_[kept++] = ray;
       }
+      rays_.push_back({end, key});
     }
-    rays_.resize(kept);
   }
 
   // Pass 3: free space along every ray, split over threads with private scratch.
@@ -361,22 +418,27 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   }
 
   // Pass 5: color and material of the endpoint voxels, point by point in cloud order.
-  const bool has_colors = cloud_W.colors.size() == cloud_W.size();
-  const bool has_categories = cloud_W.categories.size() == cloud_W.size();
-  if (has_colors || has_categories) {
+  // Neighbouring points mostly share a voxel: its attributes are looked up once per run.
+  if (keep_hits) {
     VoxelKey cached_block{std::numeric_limits<std::int32_t>::min(), 0, 0};
+    VoxelKey cached_key{};
     VoxelBlock* block = nullptr;
+    VoxelAttributes* attributes = nullptr;
     for (std::size_t j = 0; j < hit_points_.size(); ++j) {
       const std::uint32_t i = hit_points_[j];
       const VoxelKey& key = hit_keys_[j];
-      const VoxelKey block_key = blockKeyOf(key);
-      if (block_key != cached_block) {
-        cached_block = block_key;
-        block = &map.blockAt(block_key);
+      if (attributes == nullptr || key != cached_key) {
+        const VoxelKey block_key = blockKeyOf(key);
+        if (block_key != cached_block) {
+          cached_block = block_key;
+          block = &map.blockAt(block_key);
+        }
+        // Valid until the next attributesFor on this block (which may insert).
+        attributes = &block->attributesFor(localIndexOf(key));
+        cached_key = key;
       }
-      VoxelAttributes& attributes = block->attributesFor(localIndexOf(key));
-      if (has_colors) attributes.addColor(cloud_W.colors[i]);
-      if (has_categories) attributes.histogram.add(cloud_W.categories[i]);
+      if (has_colors) attributes->addColor(cloud_W.colors[i]);
+      if (has_categories) attributes->histogram.add(cloud_W.categories[i]);
     }
   }
   for (int t = 0; t < threads; ++t) scratch_[t].clear();
