@@ -30,6 +30,12 @@ Expected<std::string> readWhole(const std::filesystem::path& path) {
   return text;
 }
 
+/// An integral value that fits a 32-bit integer (face materials and categories; binary PLY can
+/// store them as floats, NaN included).
+bool isSmallInteger(double v) {
+  return v >= -2147483648.0 && v <= 2147483647.0 && v == std::floor(v);
+}
+
 /// A PLY color channel as a byte; NaN (binary float colors) becomes 0.
 std::uint8_t colorByte(double v) {
   return std::isnan(v) ? 0 : static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
@@ -386,12 +392,18 @@ Expected<TriangleMesh> parsePly(std::string_view all, const std::string& source)
         if (prop.is_list) {
           auto n = reader.read(prop.count_type);
           if (!n) return n.error();
-          if (*n < 0 || *n > 1000) return makeError("{}: bad list length {}", reader.where(), *n);
+          // Negated comparisons: a NaN length (float count type) is rejected too.
+          if (!(*n >= 0 && *n <= 1000) || *n != std::floor(*n))
+            return makeError("{}: bad list length {}", reader.where(), *n);
           list.clear();
           for (int j = 0; j < static_cast<int>(*n); ++j) {
             auto v = reader.read(prop.type);
             if (!v) return v.error();
             if (static_cast<int>(p) == ilist) {
+              if (*v != std::floor(*v)) {  // NaN too
+                return makeError("{}: face {}: vertex index {} is not an integer", reader.where(),
+                                 k, *v);
+              }
               if (*v < 0 || *v >= static_cast<double>(mesh.vertices.size())) {
                 return makeError("{}: face {}: vertex index {} out of range ({} vertices)",
                                  reader.where(), k, *v, mesh.vertices.size());
@@ -419,6 +431,10 @@ Expected<TriangleMesh> parsePly(std::string_view all, const std::string& source)
           return makeError("{}: face {} has fewer than 3 vertices", reader.where(), k);
         std::string name;
         if (imat >= 0) {
+          if (!isSmallInteger(values[imat])) {
+            return makeError("{}: face {}: material {} is not an integer", reader.where(), k,
+                             values[imat]);
+          }
           const long index = std::lround(values[imat]);
           const auto it = comment_names.find(index);
           if (it == comment_names.end()) {
@@ -428,6 +444,10 @@ Expected<TriangleMesh> parsePly(std::string_view all, const std::string& source)
           }
           name = it->second;
         } else {
+          if (!isSmallInteger(values[icat])) {
+            return makeError("{}: face {}: category {} is not 0..7 or 255", reader.where(), k,
+                             values[icat]);
+          }
           const long c = std::lround(values[icat]);
           if (c < 0 || c > 255 || (c >= 8 && c != 255)) {
             return makeError("{}: face {}: category {} is not 0..7 or 255", reader.where(), k, c);

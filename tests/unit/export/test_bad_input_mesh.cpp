@@ -170,5 +170,36 @@ TEST(BadPly, BinaryListLengthAndNonFiniteValues) {
             fmt::format("room.ply: byte {}: vertex 0 is not finite", header.size() + 24));
 }
 
+// Found by the ply fuzz target (fuzz/regressions/ply/): float list lengths, indices and materials
+// may be NaN or fractional in binary files; converting those to integers was undefined.
+TEST(BadPly, FloatListLengthsIndicesAndMaterials) {
+  const std::string header =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float "
+      "y\nproperty float z\nelement face 1\nproperty list float float vertex_indices\nproperty "
+      "float category\nend_header\n";
+  const std::string vertices(36, '\0');
+  const auto floats = [](std::initializer_list<float> values) {
+    std::string out;
+    for (float v : values) out.append(reinterpret_cast<const char*>(&v), 4);
+    return out;
+  };
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const std::size_t face_at = header.size() + 36;
+  EXPECT_EQ(plyError(header + vertices + floats({nan})),
+            fmt::format("room.ply: byte {}: bad list length nan", face_at + 4));
+  EXPECT_EQ(plyError(header + vertices + floats({2.5f})),
+            fmt::format("room.ply: byte {}: bad list length 2.5", face_at + 4));
+  EXPECT_EQ(
+      plyError(header + vertices + floats({3, 0, nan, 2, 0})),
+      fmt::format("room.ply: byte {}: face 0: vertex index nan is not an integer", face_at + 12));
+  EXPECT_EQ(
+      plyError(header + vertices + floats({3, 0, 1.5f, 2, 0})),
+      fmt::format("room.ply: byte {}: face 0: vertex index 1.5 is not an integer", face_at + 12));
+  EXPECT_EQ(
+      plyError(header + vertices + floats({3, 0, 1, 2, nan})),
+      fmt::format("room.ply: byte {}: face 0: category nan is not 0..7 or 255", face_at + 20));
+  EXPECT_EQ(plyError(header + vertices + floats({3, 0, 1, 2, 1})), "(accepted)");
+}
+
 }  // namespace
 }  // namespace sonomap::exporting
