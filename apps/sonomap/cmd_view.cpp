@@ -18,6 +18,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <list>
 #include <memory>
 #include <optional>
 #include <string>
@@ -322,20 +323,43 @@ void runView(const ViewArgs& args) {
   std::printf("http://%s:%d/\n", args.host.c_str(), port);
   std::fflush(stdout);
 
-  auto shared_roots = std::make_shared<const Roots>(roots);
+  // One thread per connection; finished ones are joined as new connections arrive, and on stop
+  // every open connection is shut down (which ends a blocked recv) and its thread joined.
+  struct Worker {
+    int fd;
+    std::thread thread;
+    std::atomic<bool> done{false};
+  };
+  std::list<Worker> workers;
+  const auto reap = [&workers](bool all) {
+    for (auto it = workers.begin(); it != workers.end();) {
+      if (all && !it->done.load()) ::shutdown(it->fd, SHUT_RDWR);
+      if (all || it->done.load()) {
+        it->thread.join();
+        ::close(it->fd);
+        it = workers.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  };
   while (!g_stop.load()) {
     pollfd pfd{server, POLLIN, 0};
     const int ready = ::poll(&pfd, 1, 250);
     if (ready <= 0) continue;  // timeout or EINTR: check the stop flag
     const int client = ::accept4(server, nullptr, nullptr, SOCK_CLOEXEC);
     if (client < 0) continue;
-    std::thread([client, shared_roots] {
-      handleConnection(client, *shared_roots);
-      ::shutdown(client, SHUT_WR);
-      ::close(client);
-    }).detach();
+    reap(false);
+    Worker& w = workers.emplace_back();
+    w.fd = client;
+    w.thread = std::thread([&roots, &w] {
+      handleConnection(w.fd, roots);
+      ::shutdown(w.fd, SHUT_WR);
+      w.done.store(true);
+    });
   }
   ::close(server);
+  reap(true);
   std::fprintf(stderr, "sonomap view: stopped\n");
 }
 
