@@ -7,12 +7,10 @@
 #include <cstdio>
 
 #include "command.hpp"
+#include "map_run.hpp"
 #include "progress.hpp"
 #include "sonomap/acoustics/room_acoustics.hpp"
-#include "sonomap/export/octomap_export.hpp"
-#include "sonomap/export/ply_export.hpp"
 #include "sonomap/io/synthetic_scene.hpp"
-#include "sonomap/map/map_file.hpp"
 #include "sonomap/pipeline/geometry_mapping.hpp"
 
 namespace sonomap::app {
@@ -25,6 +23,8 @@ struct DemoArgs {
   int stride_px = 2;
   int threads = 2;
   double pitch_deg = 60.0;
+  std::string model;  // empty: ground-truth labels
+  bool no_renders = false;
 };
 
 struct Accuracy {
@@ -87,14 +87,20 @@ void runDemo(const DemoArgs& args) {
       io::makeRobotPath(scene, static_cast<std::size_t>(args.frames), path_options);
   const io::SyntheticSource source(scene, std::move(path));
   std::printf("sonomap demo: %s\n", source.description().c_str());
-  std::printf(
-      "  room 6.7 x 6.8 x 2.5 m, camera 1.08 m above the floor, labels from the ground truth\n");
+  pipeline::MapConfig::Perception perception;
+  perception.model = args.model;
+  std::shared_ptr<PerceptionLabeling> labeling;
+  if (!args.model.empty())
+    labeling = orFail(PerceptionLabeling::create(perception, "sonomap demo"));
+  std::printf("  room 6.7 x 6.8 x 2.5 m, camera 1.08 m above the floor, labels from %s\n",
+              labeling ? labeling->description().c_str() : "the ground truth");
 
   pipeline::GeometryMappingOptions options;
   options.cloud.stride_px = args.stride_px;
   options.cloud.max_depth_m = 10.0;  // the whole room is in range of the synthetic sensor
   options.integration.threads = args.threads;
   options.integration.ray_subsampling = map::RaySubsampling::kPerEndpointOctant;
+  if (labeling) options.labeler = labeling->labeler();
   map::VoxelMap m(map_options);
   Progress progress("mapping");
   const auto stats =
@@ -103,18 +109,12 @@ void runDemo(const DemoArgs& args) {
       }));
 
   const std::filesystem::path dir = args.output_dir;
-  orFail(map::saveMap(m, dir / "map.smap"));
-  orFail(exporting::exportPly(m, dir / "map.ply",
-                              {exporting::PlyEncoding::kBinaryLittleEndian, false}));
-  orFail(exporting::exportPly(m, dir / "map_material.ply",
-                              {exporting::PlyEncoding::kBinaryLittleEndian, true}));
-  orFail(exporting::exportOctomap(m, dir / "map_material.ot",
-                                  {exporting::OctomapColoring::kMaterial, true}));
-
+  pipeline::MapConfig::Output output;
+  output.render_map = !args.no_renders;
+  const MapOutputs outputs = orFail(writeMapOutputs(m, output, dir));
+  const acoustics::RoomAcousticsReport& report = *outputs.report;
   const auto db = orFail(acoustics::MaterialDatabase::loadDefault());
   const auto assignment = acoustics::MaterialAssignment::paperDefault();
-  const auto report = orFail(acoustics::analyzeRoom(m, db, assignment));
-  orFail(acoustics::writeReportJson(report, dir / "acoustics.json"));
   const auto truth = groundTruthReverberation(scene, db, assignment);
 
   const map::MapStats s = m.stats();
@@ -130,10 +130,13 @@ void runDemo(const DemoArgs& args) {
           : 0.0,
       accuracy.correct, accuracy.evaluated, accuracy.unlabeled);
   std::printf(
-      "volume: %.1f m^3 estimated, %.1f m^3 true air volume; surface area %.1f m^2 estimated, %.1f "
-      "m^2 true\n",
-      report.volume.volume_m3, scene.interiorVolume_m3(), report.surface_area_m2,
-      scene.totalSurfaceArea_m2());
+      "volume: %.1f m^3 estimated (%s), %.1f m^3 true air volume; surface area %.1f m^2 "
+      "estimated, %.1f m^2 true\n",
+      report.volume.volume_m3,
+      report.volume.method == acoustics::VolumeMethod::kEnclosed
+          ? "enclosed interior"
+          : "observed free space: the room is not observed closed",
+      scene.interiorVolume_m3(), report.surface_area_m2, scene.totalSurfaceArea_m2());
   std::printf("\n%-8s %14s %14s %9s %14s %14s\n", "band Hz", "RT60 Sabine s", "closed form s",
               "error", "RT60 Eyring s", "closed form s");
   double worst = 0.0;
@@ -146,8 +149,9 @@ void runDemo(const DemoArgs& args) {
                 100.0 * err, report.reverberation.rt60_eyring_s[b], truth.rt60_eyring_s[b]);
   }
   std::printf("largest Sabine RT60 error: %.1f%%\n", 100.0 * worst);
-  std::printf("\nwrote %s/{map.smap, map.ply, map_material.ply, map_material.ot, acoustics.json}\n",
-              args.output_dir.c_str());
+  std::string files;
+  for (const auto& f : outputs.files) files += (files.empty() ? "" : ", ") + f;
+  std::printf("\nwrote %s/{%s}\n", args.output_dir.c_str(), files.c_str());
 }
 
 }  // namespace
@@ -164,6 +168,11 @@ void registerDemoCommand(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "Ray-casting threads")->capture_default_str();
   cmd->add_option("--tilt", args->pitch_deg, "Camera tilt amplitude along the path (deg)")
       ->capture_default_str();
+  cmd->add_option("--model", args->model,
+                  "Label with this segmentation model (see `sonomap models list`) instead of the "
+                  "ground truth; a network trained on photographs says little about flat-shaded "
+                  "renders");
+  cmd->add_flag("--no-renders", args->no_renders, "Skip the PNG renders of the map");
   cmd->callback([args] { runDemo(*args); });
 }
 

@@ -43,6 +43,7 @@ void registerSegmentCommands(CLI::App& app);    // segment
 void registerPerceptionBench(CLI::App& bench);  // bench perception
 void registerAcousticsCommands(CLI::App& app);  // acoustics, voxelize
 void registerAcousticsBench(CLI::App& bench);   // bench acoustics
+void registerPipelineBench(CLI::App& bench);    // bench pipeline
 void registerRenderCommands(CLI::App& app);     // render, render-frames
 void registerViewCommand(CLI::App& app);        // view
 

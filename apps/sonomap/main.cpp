@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   sonomap::app::registerPerceptionBench(bench);
   sonomap::app::registerAcousticsCommands(app);
   sonomap::app::registerAcousticsBench(bench);
+  sonomap::app::registerPipelineBench(bench);
   sonomap::app::registerRenderCommands(app);
   sonomap::app::registerViewCommand(app);
   try {

@@ -207,6 +207,10 @@ std::vector<std::uint8_t> enclosedInterior(const OccupancyGrid& g) {
   return region;
 }
 
+namespace {
+constexpr double kMinEnclosedShareOfFree = 0.5;
+}  // namespace
+
 VolumeSummary analyzeVolume(const OccupancyGrid& g) {
   VolumeSummary out;
   const double res3 = g.resolution_m() * g.resolution_m() * g.resolution_m();
@@ -234,6 +238,10 @@ VolumeSummary analyzeVolume(const OccupancyGrid& g) {
     out.enclosed_m3 =
         (static_cast<double>(out.interior_voxels) + 0.5 * static_cast<double>(out.interior_faces)) *
         res3;
+  }
+  // A closed room holds most of the free space seen; a small closed pocket (inside a chair, a
+  // cabinet seen through a gap) in an open map is not the room.
+  if (out.enclosed_m3 > 0.0 && out.enclosed_m3 >= kMinEnclosedShareOfFree * out.observed_free_m3) {
     out.method = VolumeMethod::kEnclosed;
     out.volume_m3 = out.enclosed_m3;
   } else {

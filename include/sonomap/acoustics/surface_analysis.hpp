@@ -67,7 +67,9 @@ struct VolumeSummary {
   std::size_t interior_voxels = 0;
   std::size_t interior_faces = 0;  ///< faces between an occupied voxel and the interior
   VolumeMethod method = VolumeMethod::kObservedFree;
-  /// The room volume: enclosed_m3 if the map is closed, else observed_free_m3.
+  /// The room volume: enclosed_m3 if the map is closed (the enclosed interior holds at least
+  /// half of the observed free volume; smaller closed pockets are not the room), else
+  /// observed_free_m3.
   double volume_m3 = 0.0;
 };
 

@@ -65,6 +65,25 @@ TEST(AcousticsSurfaces, OpenBoxHasNoEnclosedVolumeAndFallsBackToFreeSpace) {
   EXPECT_NEAR(vol.volume_m3, (20 * 20 * 20 + 1) * std::pow(s.resolution_m, 3), 1e-9);
 }
 
+TEST(AcousticsSurfaces, SmallClosedPocketInAnOpenRoomIsNotTheRoom) {
+  test::ShoeboxSpec s;
+  s.nx = s.ny = s.nz = 20;
+  auto m = test::makeShoebox(s);
+  setFree(m, {-1, 5, 5});  // open room
+  // A solid 3x3x3 block on the floor with one free (observed) voxel sealed inside it.
+  for (int z = 0; z < 3; ++z)
+    for (int y = 8; y < 11; ++y)
+      for (int x = 8; x < 11; ++x) setOccupied(m, {x, y, z}, 5);
+  setFree(m, {9, 9, 1});
+  auto grid = OccupancyGrid::build(m);
+  ASSERT_TRUE(grid.ok());
+  const VolumeSummary vol = analyzeVolume(*grid);
+  EXPECT_EQ(vol.interior_voxels, 1u);
+  EXPECT_GT(vol.enclosed_m3, 0.0);
+  EXPECT_EQ(vol.method, VolumeMethod::kObservedFree);
+  EXPECT_DOUBLE_EQ(vol.volume_m3, vol.observed_free_m3);
+}
+
 TEST(AcousticsSurfaces, SolidBlockInsideTheRoomIsNotRoomVolume) {
   test::ShoeboxSpec s;
   s.nx = s.ny = s.nz = 30;
