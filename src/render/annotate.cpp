@@ -96,8 +96,9 @@ Legend renderLegend(const std::vector<LegendEntry>& entries, const LegendStyle& 
   const int text_h = textSize("Ag", style.text_scale)[1];
   const int cell = std::max(sw, text_h);
   const double title_scale = style.text_scale * 1.1;
-  const auto title_size =
-      style.title.empty() ? std::array<int, 2>{0, 0} : textSize(style.title, title_scale, 2);
+  const int title_thickness = title_scale >= 0.5 ? 2 : 1;
+  const auto title_size = style.title.empty() ? std::array<int, 2>{0, 0}
+                                              : textSize(style.title, title_scale, title_thickness);
   std::vector<int> entry_w;
   for (const auto& e : entries) entry_w.push_back(sw + 8 + textSize(e.text, style.text_scale)[0]);
   const int rows = static_cast<int>(entries.size());
@@ -126,11 +127,12 @@ Legend renderLegend(const std::vector<LegendEntry>& entries, const LegendStyle& 
   int y = pad;
   if (!style.title.empty()) {
     if (style.horizontal) {
-      drawText(legend.image, style.title, x, baseline(y), title_scale, style.text_color, 2);
+      drawText(legend.image, style.title, x, baseline(y), title_scale, style.text_color,
+               title_thickness);
       x += title_size[0] + style.column_gap_px;
     } else {
-      drawText(legend.image, style.title, x, y + textSize("A", title_scale, 2)[1], title_scale,
-               style.text_color, 2);
+      drawText(legend.image, style.title, x, y + textSize("A", title_scale, title_thickness)[1],
+               title_scale, style.text_color, title_thickness);
       y += title_size[1] + 8;
     }
   }
@@ -161,15 +163,49 @@ PixelRect paste(Image<Rgb8>& dst, const Image<Rgb8>& src, int x, int y) {
   return {x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
 }
 
+std::vector<std::string> wrapText(const std::string& text, int max_width_px, double scale,
+                                  int thickness) {
+  std::vector<std::string> lines;
+  std::string line;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    std::size_t end = text.find(' ', pos);
+    if (end == std::string::npos) end = text.size();
+    const std::string word = text.substr(pos, end - pos);
+    const std::string candidate = line.empty() ? word : line + " " + word;
+    if (!line.empty() && textSize(candidate, scale, thickness)[0] > max_width_px) {
+      lines.push_back(line);
+      line = word;
+    } else {
+      line = candidate;
+    }
+    pos = end + 1;
+  }
+  if (!line.empty() || lines.empty()) lines.push_back(line);
+  return lines;
+}
+
+double textScaleFor(int width_px, int height_px) {
+  const double size = std::min(static_cast<double>(width_px), 4.0 / 3.0 * height_px);
+  return std::clamp(0.6 * size / 1280.0, 0.35, 1.2);
+}
+
 Image<Rgb8> addCaption(const Image<Rgb8>& image, const std::vector<std::string>& lines, bool on_top,
                        double text_scale, Rgb8 bar, Rgb8 text_color) {
   if (lines.empty()) return image;
+  std::vector<std::string> wrapped_lines;
+  for (const auto& l : lines) {
+    for (auto& w : wrapText(l, std::max(1, image.width() - 20), text_scale)) {
+      wrapped_lines.push_back(std::move(w));
+    }
+  }
+  const std::vector<std::string>& lines_out = wrapped_lines;
   const int line_h = textSize("Ag", text_scale)[1] + 8;
-  const int bar_h = static_cast<int>(lines.size()) * line_h + 10;
+  const int bar_h = static_cast<int>(lines_out.size()) * line_h + 10;
   Image<Rgb8> out(image.width(), image.height() + bar_h, bar);
   paste(out, image, 0, on_top ? bar_h : 0);
   int y = (on_top ? 0 : image.height()) + 5;
-  for (const auto& line : lines) {
+  for (const auto& line : lines_out) {
     drawText(out, line, 10, y + line_h - 8, text_scale, text_color);
     y += line_h;
   }

@@ -1,5 +1,6 @@
 #include "sonomap/render/figures.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -24,8 +25,10 @@ std::string defaultMapCaption(const map::VoxelMap& map, const MapFigureOptions& 
     hidden.push_back(fmt::format("voxels above {:.2f} m", options.view.hide_above_m));
   }
   if (!hidden.empty()) {
-    caption += fmt::format("; {} hidden ({} voxels, cut away to see inside)",
-                           fmt::join(hidden, ", "), stats.hidden_voxels);
+    caption += fmt::format("; {} hidden", fmt::join(hidden, ", "));
+    caption += stats.hidden_voxels > 0
+                   ? fmt::format(" ({} voxels, cut away to see inside)", stats.hidden_voxels)
+                   : std::string(" (none in this map)");
   }
   return caption;
 }
@@ -50,15 +53,23 @@ Expected<Image<Rgb8>> renderMapFigure(const map::VoxelMap& map, const Camera& ca
   if (!render) return render.error();
   Image<Rgb8> image = std::move(render->image);
   const MapViewStats& stats = render->stats;
+  const double scale = textScaleFor(image.width(), image.height());
   if (options.legend && options.view.mode == MapColoring::kMaterial) {
-    const Legend legend = renderLegend(categoryLegendEntries(
-        stats.category_voxels, options.percentages, options.view.unknown_color));
-    paste(image, legend.image, 16, 16);
+    LegendStyle style;
+    style.text_scale = scale * 0.92;
+    style.swatch_px = std::max(10, static_cast<int>(std::lround(30.0 * style.text_scale)));
+    style.padding_px = std::max(5, static_cast<int>(std::lround(16.0 * style.text_scale)));
+    const int offset = std::max(6, image.width() / 80);
+    const Legend legend =
+        renderLegend(categoryLegendEntries(stats.category_voxels, options.percentages,
+                                           options.view.unknown_color),
+                     style);
+    paste(image, legend.image, offset, offset);
   }
   if (!options.show_caption) return image;
   const std::string caption =
       options.caption.empty() ? defaultMapCaption(map, options, stats) : options.caption;
-  return addCaption(image, {caption}, false);
+  return addCaption(image, {caption}, false, scale);
 }
 
 Expected<Image<Rgb8>> renderFramePanels(const perception::ProjectedImage& image,
@@ -106,7 +117,7 @@ Expected<Image<Rgb8>> renderFramePanels(const perception::ProjectedImage& image,
   }
   LegendStyle style;
   style.horizontal = true;
-  style.title = "Categories";
+  style.title = options.percentages ? "Categories (pixel share, last panel)" : "Categories";
   style.text_scale = scale * 0.9;
   const Legend legend = renderLegend(entries, style);
 

@@ -77,7 +77,16 @@ struct Legend {
 /// actually covered.
 PixelRect paste(Image<Rgb8>& dst, const Image<Rgb8>& src, int x, int y);
 
-/// `image` with a bar of `lines` of text added above (`on_top`) or below it.
+/// Splits `text` at spaces into lines no wider than `max_width_px` (a longer word stays whole).
+[[nodiscard]] std::vector<std::string> wrapText(const std::string& text, int max_width_px,
+                                                double scale = 0.6, int thickness = 1);
+
+/// A text scale that reads well on an image of this size: 0.6 at 1280 px wide, clamped to
+/// [0.35, 1.2].
+[[nodiscard]] double textScaleFor(int width_px, int height_px);
+
+/// `image` with a bar of `lines` of text added above (`on_top`) or below it; lines wider than
+/// the image are wrapped at spaces.
 [[nodiscard]] Image<Rgb8> addCaption(const Image<Rgb8>& image,
                                      const std::vector<std::string>& lines, bool on_top = false,
                                      double text_scale = 0.6, Rgb8 bar = {255, 255, 255},
