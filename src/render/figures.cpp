@@ -1,7 +1,9 @@
 #include "sonomap/render/figures.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -64,7 +66,31 @@ Expected<Image<Rgb8>> renderMapFigure(const map::VoxelMap& map, const Camera& ca
         renderLegend(categoryLegendEntries(stats.category_voxels, options.percentages,
                                            options.view.unknown_color),
                      style);
-    paste(image, legend.image, offset, offset);
+    // The corner where the legend hides the fewest map pixels (top-left on ties).
+    const int lw = legend.image.width();
+    const int lh = legend.image.height();
+    const std::array<std::array<int, 2>, 4> corners = {
+        {{offset, offset},
+         {image.width() - lw - offset, offset},
+         {offset, image.height() - lh - offset},
+         {image.width() - lw - offset, image.height() - lh - offset}}};
+    std::size_t best = 0;
+    std::size_t best_covered = std::numeric_limits<std::size_t>::max();
+    for (std::size_t c = 0; c < corners.size(); ++c) {
+      std::size_t covered = 0;
+      for (int y = std::max(0, corners[c][1]); y < std::min(image.height(), corners[c][1] + lh);
+           ++y) {
+        for (int x = std::max(0, corners[c][0]); x < std::min(image.width(), corners[c][0] + lw);
+             ++x) {
+          covered += render->covered(x, y);
+        }
+      }
+      if (covered < best_covered) {
+        best_covered = covered;
+        best = c;
+      }
+    }
+    paste(image, legend.image, corners[best][0], corners[best][1]);
   }
   if (!options.show_caption) return image;
   const std::string caption =
