@@ -12,3 +12,8 @@ set_tests_properties(Cli.BadInput PROPERTIES LABELS cli TIMEOUT 600)
 add_test(NAME Cli.Render
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.sh $<TARGET_FILE:sonomap>)
 set_tests_properties(Cli.Render PROPERTIES LABELS cli TIMEOUT 600)
+
+# sonomap map end to end: config, outputs, real-time, guards, SIGKILL + --resume (docs/pipeline.md).
+add_test(NAME Cli.MapPipeline
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_map_pipeline_cli.sh $<TARGET_FILE:sonomap>)
+set_tests_properties(Cli.MapPipeline PROPERTIES LABELS cli TIMEOUT 900)

@@ -167,7 +167,7 @@ TEST(MapConfig, WrongTypesNameKeyAndValue) {
 }
 
 TEST(MapConfig, OutOfRangeValuesAreRejected) {
-  EXPECT_NE(errorOf("map:\n  resolution_m: 0\n").find("map.resolution_m = 0: must be in"),
+  EXPECT_NE(errorOf("map:\n  resolution_m: 0\n").find("map.resolution_m (--resolution) = 0: must be in"),
             std::string::npos);
   EXPECT_NE(errorOf("map:\n  threads: 0\n").find("map.threads"), std::string::npos);
   EXPECT_NE(errorOf("input:\n  min_depth_m: 2\n  max_depth_m: 1\n").find("input.max_depth_m"),
