@@ -1,6 +1,7 @@
 // Map views, cameras, legends, frame panels and PNG writing of the render module.
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -245,6 +246,87 @@ TEST(RenderFigure, MaterialFigureHasLegendAndCaption) {
   ASSERT_TRUE(fig.ok()) << fig.error().message;
   EXPECT_EQ(fig->width(), 160);
   EXPECT_GT(fig->height(), 120);  // caption bar below
+}
+
+TEST(RenderText, WrapsAtSpacesWithinTheWidth) {
+  const std::string text = "Material map, 5 cm voxels, 78703 voxels shown; ceiling hidden";
+  const auto lines = wrapText(text, 200, 0.6);
+  ASSERT_GT(lines.size(), 1u);
+  std::string joined;
+  for (const auto& l : lines) {
+    EXPECT_LE(textSize(l, 0.6)[0], 200) << l;
+    joined += (joined.empty() ? "" : " ") + l;
+  }
+  EXPECT_EQ(joined, text);
+  EXPECT_EQ(wrapText("short", 1000).size(), 1u);
+  EXPECT_DOUBLE_EQ(textScaleFor(1280, 960), 0.6);
+  EXPECT_DOUBLE_EQ(textScaleFor(100, 100), 0.35);
+}
+
+TEST(RenderFigure, LegendAvoidsTheMap) {
+  // The wall fills the left part of the image: the legend must go to a right-hand corner.
+  map::VoxelMap m(map::MapOptions{kRes, {}});
+  for (int x = -30; x <= 0; ++x) {
+    for (int z = -20; z <= 30; ++z) addVoxel(m, {x, 0, z}, 0);
+  }
+  MapFigureOptions o;
+  o.view = flat();
+  o.show_caption = false;
+  Camera c = frontCamera();
+  c.width_px = 640;
+  c.height_px = 480;
+  const auto view = renderMapView(m, c, o.view);
+  ASSERT_TRUE(view.ok());
+  const auto fig = renderMapFigure(m, c, o);
+  ASSERT_TRUE(fig.ok());
+  // Top-left is covered by the wall in the plain view and stays the wall color in the figure.
+  ASSERT_EQ(view->covered(20, 20), 1);
+  EXPECT_EQ((*fig)(20, 20), categoryColor(0));
+  // Somewhere on the right the legend's white box was drawn over the (white) background, and its
+  // wall swatch shows the wall color away from the wall.
+  bool swatch_found = false;
+  for (int y = 0; y < 480 && !swatch_found; ++y) {
+    for (int x = 400; x < 640; ++x) {
+      if (!view->covered(x, y) && (*fig)(x, y) == categoryColor(0)) {
+        swatch_found = true;
+        break;
+      }
+    }
+  }
+  EXPECT_TRUE(swatch_found);
+}
+
+TEST(RenderMapView, HundredThousandVoxelRoomRendersFast) {
+  // An 8 x 8 x 3 m box room at 5 cm: ~90k occupied voxels, seen from the default camera.
+  map::VoxelMap m(map::MapOptions{0.05, {}});
+  for (int a = 0; a < 160; ++a) {
+    for (int b = 0; b < 160; ++b) {
+      addVoxel(m, {a, b, 0}, 1);
+      addVoxel(m, {a, b, 59}, 2);
+    }
+    for (int z = 1; z < 59; ++z) {
+      addVoxel(m, {a, 0, z}, 0);
+      addVoxel(m, {a, 159, z}, 0);
+      addVoxel(m, {0, a, z}, 0);
+      addVoxel(m, {159, a, z}, 0);
+    }
+  }
+  MapViewOptions o;
+  o.hide_categories.clear();
+  o.hide_above_m = 2.95;  // cut the ceiling (centers at 2.975 m) by height instead
+  const auto cam = defaultMapCamera(m, 1280, 960, OrbitView{-60.0, 55.0, 0.0}, o);
+  ASSERT_TRUE(cam.ok()) << cam.error().message;
+  auto r = renderMapView(m, *cam, o);  // first call: page faults of fresh buffers
+  ASSERT_TRUE(r.ok());
+  r = renderMapView(m, *cam, o);
+  ASSERT_TRUE(r.ok());
+  EXPECT_GT(r->stats.drawn_voxels, 60000u);
+  EXPECT_EQ(r->stats.hidden_voxels, 160u * 160u);
+  EXPECT_GT(r->stats.covered_pixels, 1280u * 960u / 4);
+  std::printf("render of %zu voxels (%zu faces) at 1280x960: %.1f ms\n", r->stats.drawn_voxels,
+              r->stats.faces, r->stats.milliseconds);
+  // Measured ~50 ms in Release on the 2-core VM; generous for sanitizer and debug builds.
+  EXPECT_LT(r->stats.milliseconds, 2000.0);
 }
 
 TEST(RenderPng, RoundTripsThroughImread) {
