@@ -20,10 +20,10 @@ namespace sonomap::render {
 
 struct MapFigureOptions {
   MapViewOptions view;
-  bool legend = true;       ///< material legend (material mode only), top-left corner
+  bool legend = true;       ///< material legend (material mode), in the corner hiding the least map
   bool percentages = true;  ///< voxel share per category in the legend
-  /// Caption under the image; empty: "<color|material> map, <res> cm voxels, N voxels[, ceiling
-  /// hidden][, above h m hidden]".
+  /// Caption under the image; empty: "<Color|Material> map, <res> cm voxels, N voxels shown" plus
+  /// what was hidden and how many voxels ("; ceiling hidden (M voxels, cut away to see inside)").
   std::string caption;
   bool show_caption = true;
 };
