@@ -112,6 +112,7 @@ void runDemo(const DemoArgs& args) {
   pipeline::MapConfig::Output output;
   output.render_map = !args.no_renders;
   const MapOutputs outputs = orFail(writeMapOutputs(m, output, dir));
+  if (!outputs.report) fail(makeError("{}", outputs.warnings.front()));
   const acoustics::RoomAcousticsReport& report = *outputs.report;
   const auto db = orFail(acoustics::MaterialDatabase::loadDefault());
   const auto assignment = acoustics::MaterialAssignment::paperDefault();

@@ -225,6 +225,9 @@ void runMap(const MapArgs& args) {
   }
 
   const auto outputs = orFail(writeMapOutputs(m, config.output, dir));
+  for (const auto& warning : outputs.warnings) {
+    std::fprintf(stderr, "sonomap map: warning: %s\n", warning.c_str());
+  }
   orFail(writeFileAtomically(dir / "config.yaml", [&](std::ostream& o) -> Status {
     o << "# the effective config of this run (sonomap map --config "
       << (dir / "config.yaml").string() << ")\n"

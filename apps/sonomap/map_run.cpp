@@ -178,13 +178,17 @@ Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& m,
       if (!s) return s.error();
     }
     if (output.acoustics) {
-      Status s = timed("acoustics.json", [&]() -> Status {
-        auto report = acoustics::analyzeRoom(m, *db, assignment);
-        if (!report) return report.error();
+      // A map without materials (--no-labels) has no acoustics: say so, keep the other outputs.
+      auto report = acoustics::analyzeRoom(m, *db, assignment);
+      if (!report) {
+        out.warnings.push_back("acoustics.json not written: " + report.error().message);
+      } else {
         out.report = std::move(*report);
-        return acoustics::writeReportJson(*out.report, file("acoustics.json"));
-      });
-      if (!s) return s.error();
+        Status s = timed("acoustics.json", [&]() -> Status {
+          return acoustics::writeReportJson(*out.report, file("acoustics.json"));
+        });
+        if (!s) return s.error();
+      }
     }
   }
   if (output.render_map && m.occupiedBounds()) {

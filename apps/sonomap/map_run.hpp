@@ -61,6 +61,7 @@ struct MapOutputs {
   std::vector<std::string> files;                       ///< file names inside the folder
   std::vector<std::pair<std::string, double>> seconds;  ///< per output
   std::optional<acoustics::RoomAcousticsReport> report;
+  std::vector<std::string> warnings;  ///< outputs skipped, and why
 };
 
 /// Writes map.smap and, as `output` selects, map.ply + map_material.ply, map.ot +

@@ -61,7 +61,9 @@ data="$shared/data/7scenes-redkitchen"
 if [ -d "$data" ]; then
   "$bin" map "$data" -o "$tmp/kitchen" --frames 0:3 --stride 4 --no-labels >"$tmp/kitchen.txt" 2>&1
   check "map 7-Scenes exits 0" test $? -eq 0
-  check "map 7-Scenes reports 3 frames" grep -q "^frames 3," "$tmp/kitchen.txt"
+  check "map 7-Scenes reports 3 frames" grep -q "^mapped 3 of 3 frames" "$tmp/kitchen.txt"
+  check "map without labels says why there is no acoustic report" \
+    grep -q "acoustics.json not written: acoustics: no surface has a known material" "$tmp/kitchen.txt"
 elif [ "${CI:-}" = "true" ]; then
   check "../shared/data/7scenes-redkitchen present in CI" false
 else
