@@ -9,7 +9,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "sonomap 0.1.0");
   // Each subcommand family registers itself here (declared in command.hpp).
-  CLI::App& bench = *app.add_subcommand("bench", "Benchmarks against real baselines (last line: one JSON object)");
+  CLI::App& bench = *app.add_subcommand(
+      "bench", "Benchmarks against real baselines (last line: one JSON object)");
   bench.require_subcommand(1);
   sonomap::app::registerMapCommands(app);
   sonomap::app::registerMappingBench(bench);
