@@ -1,6 +1,6 @@
 #pragma once
 // The native map file (.smap): little-endian binary, versioned, with CRC-32 checksums of the
-// header and of the payload. Layout (docs/map-format.md):
+// header and of the payload. Layout:
 //   header : magic "SONOMAP\0", u32 version, u32 header bytes, f64 resolution_m, f64 prob_hit,
 //            f64 prob_miss, f64 clamp_min, f64 clamp_max, f64 occupancy_threshold, u64 blocks,
 //            u32 header CRC (of all header bytes before it)
