@@ -293,7 +293,8 @@ void runView(const ViewArgs& args) {
   const Roots roots = checkRoots(args);
 
   in_addr address{};
-  if (::inet_pton(AF_INET, args.host.c_str(), &address) != 1)
+  const std::string host = args.host == "localhost" ? "127.0.0.1" : args.host;
+  if (::inet_pton(AF_INET, host.c_str(), &address) != 1)
     fail(makeError("--host '{}': not an IPv4 address (e.g. 127.0.0.1)", args.host));
   const int server = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (server < 0) fail(makeError("socket: {}", std::strerror(errno)));
@@ -304,7 +305,8 @@ void runView(const ViewArgs& args) {
   sa.sin_port = htons(static_cast<std::uint16_t>(args.port));
   sa.sin_addr = address;
   if (::bind(server, reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0)
-    fail(makeError("{}:{}: cannot listen: {}", args.host, args.port, std::strerror(errno)));
+    fail(makeError("{}:{}: cannot listen: {} (--port 0 picks a free port)", host, args.port,
+                   std::strerror(errno)));
   if (::listen(server, 64) != 0) fail(makeError("listen: {}", std::strerror(errno)));
   socklen_t len = sizeof sa;
   ::getsockname(server, reinterpret_cast<sockaddr*>(&sa), &len);
@@ -320,7 +322,7 @@ void runView(const ViewArgs& args) {
 
   std::fprintf(stderr, "sonomap view: serving %s (viewer %s); Ctrl-C stops\n",
                roots.map.string().c_str(), roots.web.string().c_str());
-  std::printf("http://%s:%d/\n", args.host.c_str(), port);
+  std::printf("http://%s:%d/\n", host.c_str(), port);
   std::fflush(stdout);
 
   // One thread per connection; finished ones are joined as new connections arrive, and on stop

@@ -202,9 +202,26 @@ class ViewServerErrorsTest(unittest.TestCase):
 
     def test_bad_port_and_host(self):
         with tempfile.TemporaryDirectory() as tmp:
-            r = run_view(tmp, "--port", "70000")
+            root = Path(tmp)
+            (root / "web").mkdir()
+            (root / "web" / "index.html").write_text("x")
+            (root / "map.glb").write_bytes(b"glTF")
+            (root / "acoustics.json").write_text("{}")
+            web = ["--web-dir", str(root / "web")]
+            r = run_view(tmp, "--port", "70000", *web)
             self.assertEqual(r.returncode, 1)
             self.assertIn("--port", r.stderr)
+            r = run_view(tmp, "--host", "not-an-ip", *web)
+            self.assertEqual(r.returncode, 1)
+            self.assertIn("not an IPv4 address", r.stderr)
+            with socket.socket() as busy:
+                busy.bind(("127.0.0.1", 0))
+                busy.listen()
+                port = busy.getsockname()[1]
+                r = run_view(tmp, "--port", str(port), "--host", "localhost", *web)
+                self.assertEqual(r.returncode, 1)
+                self.assertIn(f"127.0.0.1:{port}: cannot listen", r.stderr)
+                self.assertIn("--port 0", r.stderr)
 
     def test_sigint_stops(self):
         with tempfile.TemporaryDirectory() as tmp:
@@ -214,7 +231,8 @@ class ViewServerErrorsTest(unittest.TestCase):
             (root / "map.glb").write_bytes(b"glTF")
             (root / "acoustics.json").write_text("{}")
             p = subprocess.Popen([SONOMAP, "view", tmp, "--port", "0", "--web-dir",
-                                  str(root / "web")], stdout=subprocess.PIPE, text=True)
+                                  str(root / "web")], stdout=subprocess.PIPE,
+                                 stderr=subprocess.DEVNULL, text=True)
             port = int(p.stdout.readline().strip().rsplit(":", 1)[1].rstrip("/"))
             self.assertEqual(get(port, "/")[0], 200)
             p.send_signal(signal.SIGINT)
