@@ -224,5 +224,17 @@ TEST(MapEdgeCases, PointsOnVoxelBordersAndNegativeCoordinates) {
   EXPECT_EQ(m.occupancyAt(VoxelKey{-2, 0, 0}), Occupancy::kOccupied);
 }
 
+// Points (or a sensor origin) so far away that their voxel key does not fit 32 bits: converting
+// the coordinate to a key is undefined today (float -> int32 overflow in coordToKey, reached from
+// ScanIntegrator). Expected: such points are skipped and counted like non-finite ones. Disabled
+// until the integrator checks the range (src/map/scan_integrator.cpp, see docs/reliability.md).
+TEST(MapEdgeCases, DISABLED_PointsBeyondTheKeyRangeAreSkipped) {
+  VoxelMap m(MapOptions{0.001, {}});
+  const auto stats = m.integrateScan({0, 0, 0}, cloudOf({{1e7f, 0, 0}, {0.5f, 0, 0}}));
+  EXPECT_EQ(stats.skipped_nonfinite, 1u);
+  EXPECT_EQ(stats.hit_voxels, 1u);
+  EXPECT_EQ(m.occupancyAt(VoxelKey{500, 0, 0}), Occupancy::kOccupied);
+}
+
 }  // namespace
 }  // namespace sonomap::map
