@@ -224,10 +224,11 @@ TEST(MapEdgeCases, PointsOnVoxelBordersAndNegativeCoordinates) {
   EXPECT_EQ(m.occupancyAt(VoxelKey{-2, 0, 0}), Occupancy::kOccupied);
 }
 
-// Points (or a sensor origin) so far away that their voxel key does not fit 32 bits: converting
-// the coordinate to a key is undefined today (float -> int32 overflow in coordToKey, reached from
-// ScanIntegrator). Expected: such points are skipped and counted like non-finite ones. Disabled
-// until the integrator checks the range (src/map/scan_integrator.cpp, see docs/reliability.md).
+// Points (or a sensor origin) so far away that their voxel key does not fit 32 bits. Today the
+// float -> int32 conversion in coordToKey is undefined and, on x86, gives INT32_MIN, so the scan's
+// key box spans 2^31 voxels and ScanScratch::reset throws std::length_error (an abort in the
+// CLI). Expected: such points are skipped and counted like non-finite ones. Disabled until
+// src/map/scan_integrator.cpp checks the range (docs/reliability.md, "Known gaps").
 TEST(MapEdgeCases, DISABLED_PointsBeyondTheKeyRangeAreSkipped) {
   VoxelMap m(MapOptions{0.001, {}});
   const auto stats = m.integrateScan({0, 0, 0}, cloudOf({{1e7f, 0, 0}, {0.5f, 0, 0}}));
