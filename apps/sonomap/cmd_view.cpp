@@ -40,9 +40,6 @@ struct ViewArgs {
   std::string web_dir;
 };
 
-// The files every map folder needs, with the command that writes them.
-constexpr std::array<std::string_view, 2> kRequiredMapFiles = {"map.glb", "acoustics.json"};
-
 std::atomic<bool> g_stop{false};
 extern "C" void onStopSignal(int /*signal*/) { g_stop.store(true); }
 
@@ -267,15 +264,18 @@ Roots checkRoots(const ViewArgs& args) {
         makeError("{}: not a directory (give the folder `sonomap demo -o` or `sonomap map -o` "
                   "wrote)",
                   map_dir.string()));
-  for (const std::string_view name : kRequiredMapFiles) {
-    if (!fs::is_regular_file(map_dir / name, ec)) {
-      fail(makeError(
-          "{}: no {} in the map folder (the viewer needs map.glb and acoustics.json; write "
-          "them with `sonomap acoustics {} --mesh {} --report {}`)",
-          map_dir.string(), name, (map_dir / "map.smap").string(), (map_dir / "map.glb").string(),
-          (map_dir / "acoustics.json").string()));
-    }
-  }
+  const auto hint = [&] {
+    return fmt::format(
+        "the viewer needs map.glb (or map.gltf) and acoustics.json; write them with `sonomap "
+        "acoustics {} --mesh {} --report {}`",
+        (map_dir / "map.smap").string(), (map_dir / "map.glb").string(),
+        (map_dir / "acoustics.json").string());
+  };
+  if (!fs::is_regular_file(map_dir / "map.glb", ec) &&
+      !fs::is_regular_file(map_dir / "map.gltf", ec))
+    fail(makeError("{}: no map.glb in the map folder ({})", map_dir.string(), hint()));
+  if (!fs::is_regular_file(map_dir / "acoustics.json", ec))
+    fail(makeError("{}: no acoustics.json in the map folder ({})", map_dir.string(), hint()));
   const fs::path web_dir = args.web_dir.empty() ? defaultWebDir() : fs::path(args.web_dir);
   if (!fs::is_regular_file(web_dir / "index.html", ec)) {
     fail(makeError(

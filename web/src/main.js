@@ -29,7 +29,7 @@ const UNKNOWN_COLOR = [70, 70, 78]; // the core's unknown color is black; a dark
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(window.location.search);
 const mapBase = params.get('map') ?? 'map/';
-const meshUrl = params.get('mesh') ?? `${mapBase}map.glb`;
+let meshUrl = params.get('mesh') ?? `${mapBase}map.glb`;
 const reportUrl = params.get('report') ?? `${mapBase}acoustics.json`;
 
 const api = {
@@ -407,8 +407,19 @@ async function fetchJson(url) {
   }
 }
 
+// map.glb, else map.gltf (`sonomap map --mesh gltf`), unless ?mesh= names the file.
+async function chooseMesh() {
+  if (params.get('mesh')) return;
+  const glb = await fetch(meshUrl, { method: 'HEAD', cache: 'no-cache' }).catch(() => null);
+  if (glb && glb.ok) return;
+  const gltf = `${mapBase}map.gltf`;
+  const alt = await fetch(gltf, { method: 'HEAD', cache: 'no-cache' }).catch(() => null);
+  if (alt && alt.ok) meshUrl = api.meshUrl = gltf;
+}
+
 async function main() {
   setStatus('Loading map…', 'loading');
+  await chooseMesh();
   const [report, gltf] = await Promise.all([
     fetchJson(reportUrl),
     new GLTFLoader().loadAsync(meshUrl).catch((e) => {
