@@ -178,6 +178,7 @@ void runMap(const MapArgs& args) {
   double wall_s = 0.0;
   std::vector<std::pair<std::string, double>> stage_s;
   std::vector<std::string> notes;
+  Eigen::Vector3d camera_up_sum_W = Eigen::Vector3d::Zero();
   if (config.realtime.enabled) {
     pipeline::RealtimeOptions options;
     options.frames = clipped;
@@ -193,6 +194,7 @@ void runMap(const MapArgs& args) {
     options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
     const auto stats = orFail(pipeline::mapRealtime(*source, m, options, on_progress));
     frames_integrated = stats.frames_integrated;
+    camera_up_sum_W = stats.camera_up_sum_W;
     points = stats.points;
     wall_s = stats.wall_s;
     double geometry_s = 0.0;
@@ -215,6 +217,7 @@ void runMap(const MapArgs& args) {
     options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
     const auto stats = orFail(pipeline::mapGeometry(*source, m, options, on_progress));
     frames_integrated = stats.frames;
+    camera_up_sum_W = stats.camera_up_sum_W;
     points = stats.points;
     wall_s = stats.wall_s;
     stage_s.emplace_back("load (decode + back-projection)", stats.load_s);
@@ -224,7 +227,7 @@ void runMap(const MapArgs& args) {
         stats.invalid_depth, stats.out_of_depth_range, stats.skipped_nonfinite));
   }
 
-  const auto outputs = orFail(writeMapOutputs(m, config.output, dir));
+  const auto outputs = orFail(writeMapOutputs(m, config.output, dir, sceneUp(camera_up_sum_W)));
   for (const auto& warning : outputs.warnings) {
     std::fprintf(stderr, "sonomap map: warning: %s\n", warning.c_str());
   }

@@ -122,9 +122,15 @@ pipeline::CloudLabeler PerceptionLabeling::labeler(std::set<std::size_t> render_
   };
 }
 
+Eigen::Vector3d sceneUp(const Eigen::Vector3d& camera_up_sum_W) {
+  const double n = camera_up_sum_W.norm();
+  return n > 1e-6 ? Eigen::Vector3d(camera_up_sum_W / n) : Eigen::Vector3d::UnitZ();
+}
+
 Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& m,
                                      const pipeline::MapConfig::Output& output,
-                                     const std::filesystem::path& dir) {
+                                     const std::filesystem::path& dir,
+                                     const Eigen::Vector3d& up_W) {
   MapOutputs out;
   const auto timed = [&out](const std::string& what, const auto& write) -> Status {
     const auto start = Clock::now();
@@ -196,8 +202,12 @@ Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& m,
       for (const auto mode : {render::MapColoring::kColor, render::MapColoring::kMaterial}) {
         render::MapFigureOptions figure;
         figure.view.mode = mode;
+        figure.view.up_W = up_W;
+        render::OrbitView orbit;
+        orbit.azimuth_deg = output.view_azimuth_deg;
+        orbit.elevation_deg = output.view_elevation_deg;
         auto camera = render::defaultMapCamera(m, output.render_width_px, output.render_height_px,
-                                               output.view_azimuth_deg, output.view_elevation_deg);
+                                               orbit, figure.view);
         if (!camera) return camera.error();
         auto image = render::renderMapFigure(m, *camera, figure);
         if (!image) return image.error();

@@ -67,9 +67,13 @@ struct MapOutputs {
 /// Writes map.smap and, as `output` selects, map.ply + map_material.ply, map.ot +
 /// map_material.ot, the surface mesh with materials (map.glb / .gltf / .obj), acoustics.json and
 /// the map renders (map_color.png, map_material.png). Every file is written atomically.
-[[nodiscard]] Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& map,
-                                                   const pipeline::MapConfig::Output& output,
-                                                   const std::filesystem::path& dir);
+/// `up_W`: the scene's up for the renders (the mean camera up of the run; +z for z-up worlds).
+[[nodiscard]] Expected<MapOutputs> writeMapOutputs(
+    const map::VoxelMap& map, const pipeline::MapConfig::Output& output,
+    const std::filesystem::path& dir, const Eigen::Vector3d& up_W = Eigen::Vector3d::UnitZ());
+
+/// The unit direction of a sum of camera up vectors; +z if it is (near) zero.
+[[nodiscard]] Eigen::Vector3d sceneUp(const Eigen::Vector3d& camera_up_sum_W);
 
 /// Peak resident memory of this process (VmHWM), bytes; 0 if unknown.
 [[nodiscard]] std::size_t peakResidentBytes();

@@ -40,6 +40,7 @@ Expected<WorldScan> frameToWorldScan(const Frame& frame, const io::CloudOptions&
   }
   scan.cloud_W = io::transformCloud(*cloud_S, frame.T_W_S);
   scan.origin_W = frame.T_W_S.translation().cast<float>();
+  scan.camera_up_W = -frame.T_W_S.linear().col(1);
   return scan;
 }
 
@@ -124,6 +125,7 @@ Expected<GeometryMappingStats> mapGeometry(const io::FrameSource& source, map::V
     const map::ScanStats s = map.integrateScan(scan->origin_W, scan->cloud_W, options.integration);
     stats.integrate_s += secondsSince(start);
     ++stats.frames;
+    stats.camera_up_sum_W += scan->camera_up_W;
     stats.points += s.points - s.skipped_nonfinite;
     stats.skipped_nonfinite += s.skipped_nonfinite;
     stats.invalid_depth += scan->cloud_stats.invalid_depth;

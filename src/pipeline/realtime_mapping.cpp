@@ -259,6 +259,7 @@ Expected<RealtimeStats> mapRealtime(const io::FrameSource& source, map::VoxelMap
       stats.geometry_ms.push_back(msBetween(start, Clock::now()));
       stats.points += s.points - s.skipped_nonfinite;
       ++stats.frames_integrated;
+      stats.camera_up_sum_W += -frame.T_W_S.linear().col(1);
 
       const bool keyframe = options.labeler && selector.due(frame.T_W_S) && worker.idle();
       selector.advance();

@@ -25,6 +25,8 @@ struct FrameRange {
 struct WorldScan {
   std::size_t frame_index = 0;
   Eigen::Vector3f origin_W = Eigen::Vector3f::Zero();
+  /// The camera's "up" (-y of the optical frame) in the world frame.
+  Eigen::Vector3d camera_up_W = Eigen::Vector3d::UnitZ();
   PointCloud cloud_W;
   io::CloudStats cloud_stats;
 };
@@ -79,6 +81,9 @@ struct GeometryMappingStats {
   double load_s = 0.0;                 ///< decoding + back-projection (overlapped with integration)
   double integrate_s = 0.0;            ///< VoxelMap::integrateScan
   double wall_s = 0.0;
+  /// Sum of the frames' camera "up" vectors: its direction is the scene's up for a camera held
+  /// roughly level (datasets whose world frame is not z-up, e.g. 7-Scenes).
+  Eigen::Vector3d camera_up_sum_W = Eigen::Vector3d::Zero();
 };
 
 /// Called after each integrated frame with (frames done, frames total).

@@ -46,6 +46,7 @@ struct RealtimeStats {
   std::vector<double> label_latency_ms;  ///< per keyframe: frame arrival to labels in the map
   double preload_s = 0.0;
   double wall_s = 0.0;  ///< from the first frame offered to the last labels added
+  Eigen::Vector3d camera_up_sum_W = Eigen::Vector3d::Zero();  ///< as in GeometryMappingStats
 
   [[nodiscard]] double geometryFps() const;  ///< frames integrated per second of wall time
   [[nodiscard]] double keyframeHz() const;   ///< keyframes labelled per second of wall time
