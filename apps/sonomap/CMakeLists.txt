@@ -7,7 +7,8 @@ foreach(module io perception map acoustics export pipeline render)
     target_link_libraries(sonomap PRIVATE Sonomap::${module})
   endif()
 endforeach()
-target_compile_definitions(sonomap PRIVATE SONOMAP_DATA_DIR="${SONOMAP_DATA_DIR}")
+target_compile_definitions(sonomap PRIVATE SONOMAP_DATA_DIR="${SONOMAP_DATA_DIR}"
+                                         SONOMAP_WEB_DIR="${PROJECT_SOURCE_DIR}/web/dist")
 sonomap_target_defaults(sonomap)
 # The benchmark subcommand times the real OctoMap library as its baseline.
 target_link_libraries(sonomap PRIVATE Sonomap::octomap)
