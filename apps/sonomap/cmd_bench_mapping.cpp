@@ -1,11 +1,14 @@
 // `sonomap bench mapping`: this map against OctoMap's insertPointCloud on the same clouds, in one
-// process: median/min/max ms per frame, occupied-voxel IoU, memory per occupied voxel.
+// process: median/min/max ms per frame (wall clock, and process CPU time, which a loaded machine
+// distorts less), occupied-voxel IoU, memory per occupied voxel, the load average around the run.
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <thread>
+
+#include <time.h>
 
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
@@ -47,12 +50,31 @@ Timing summarize(std::vector<double> ms) {
   return t;
 }
 
+double processCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
+}
+
+// Wall-clock ms of f(); its process CPU ms are appended to `cpu_ms`.
 template <typename F>
-double timeMs(F&& f) {
+double timeMs(F&& f, std::vector<double>& cpu_ms) {
+  const double cpu_start = processCpuMs();
   const auto start = std::chrono::steady_clock::now();
   f();
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
+  const double wall =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  cpu_ms.push_back(processCpuMs() - cpu_start);
+  return wall;
+}
+
+std::string loadAverage() {
+  std::ifstream in("/proc/loadavg");
+  double a = 0, b = 0, c = 0;
+  in >> a >> b >> c;
+  char text[64];
+  std::snprintf(text, sizeof text, "%.2f %.2f %.2f", a, b, c);
+  return in ? text : "unknown";
 }
 
 std::string cpuModel() {
@@ -100,33 +122,41 @@ void runBenchMapping(const BenchMappingArgs& args) {
   integration.max_range_m = args.max_range_m;
   integration.ray_subsampling = args.rays_per_voxel > 0 ? map::RaySubsampling::kPerEndpointOctant
                                                         : map::RaySubsampling::kNone;
+  const std::string load_before = loadAverage();
   map::VoxelMap ours(map_options);
-  std::vector<double> ours_ms;
-  for (const auto& s : scans)
-    ours_ms.push_back(timeMs([&] { ours.integrateScan(s.origin_W, s.cloud_W, integration); }));
+  std::vector<double> ours_ms, ours_cpu_ms;
+  for (const auto& s : scans) {
+    ours_ms.push_back(
+        timeMs([&] { ours.integrateScan(s.origin_W, s.cloud_W, integration); }, ours_cpu_ms));
+  }
 
   auto tree = exporting::makeOcTree(map_options);
-  std::vector<double> octo_ms;
+  std::vector<double> octo_ms, octo_cpu_ms;
   for (std::size_t i = 0; i < n; ++i) {
     const auto& o = scans[i].origin_W;
-    octo_ms.push_back(timeMs([&] {
-      tree->insertPointCloud(octo_clouds[i], octomap::point3d(o.x(), o.y(), o.z()),
-                             args.max_range_m, false, false);
-    }));
+    octo_ms.push_back(timeMs(
+        [&] {
+          tree->insertPointCloud(octo_clouds[i], octomap::point3d(o.x(), o.y(), o.z()),
+                                 args.max_range_m, false, false);
+        },
+        octo_cpu_ms));
     std::fprintf(stderr, "\roctomap: frame %zu/%zu", i + 1, n);
   }
   std::fprintf(stderr, "\n");
-  std::vector<double> octo_disc_ms;
+  std::vector<double> octo_disc_ms, octo_disc_cpu_ms;
   if (!args.skip_discretize) {
     auto tree_disc = exporting::makeOcTree(map_options);
     for (std::size_t i = 0; i < n; ++i) {
       const auto& o = scans[i].origin_W;
-      octo_disc_ms.push_back(timeMs([&] {
-        tree_disc->insertPointCloud(octo_clouds[i], octomap::point3d(o.x(), o.y(), o.z()),
-                                    args.max_range_m, false, true);
-      }));
+      octo_disc_ms.push_back(timeMs(
+          [&] {
+            tree_disc->insertPointCloud(octo_clouds[i], octomap::point3d(o.x(), o.y(), o.z()),
+                                        args.max_range_m, false, true);
+          },
+          octo_disc_cpu_ms));
     }
   }
+  const std::string load_after = loadAverage();
 
   // Agreement of occupied voxels with OctoMap (discretize off: the same semantics).
   const auto theirs = exporting::octomapOccupiedKeys(*tree);
@@ -150,6 +180,7 @@ void runBenchMapping(const BenchMappingArgs& args) {
       static_cast<double>(color_tree_bytes) / static_cast<double>(theirs.size());
 
   const Timing t_ours = summarize(ours_ms), t_octo = summarize(octo_ms);
+  const Timing c_ours = summarize(ours_cpu_ms), c_octo = summarize(octo_cpu_ms);
   std::printf("machine: %s, %u hardware threads\n", cpuModel().c_str(),
               std::thread::hardware_concurrency());
   std::printf("%-28s %10s %10s %10s\n", "ms per frame", "median", "min", "max");
@@ -166,6 +197,9 @@ void runBenchMapping(const BenchMappingArgs& args) {
   std::printf("speedup (median, vs discretize off): %.1fx; vs discretize on: %.1fx\n",
               t_octo.median_ms / t_ours.median_ms,
               octo_disc_ms.empty() ? 0.0 : t_disc.median_ms / t_ours.median_ms);
+  std::printf("process CPU ms per frame (median): sonomap %.2f, octomap %.2f, speedup %.1fx\n",
+              c_ours.median_ms, c_octo.median_ms, c_octo.median_ms / c_ours.median_ms);
+  std::printf("load average: before %s, after %s\n", load_before.c_str(), load_after.c_str());
   std::printf("occupied voxels: sonomap %zu, octomap %zu, IoU %.5f\n", stats.occupied_voxels,
               theirs.size(), iou);
   std::printf(
@@ -190,6 +224,11 @@ void runBenchMapping(const BenchMappingArgs& args) {
   j["octomap_discretize_ms_per_frame"] =
       octo_disc_ms.empty() ? nullptr : nlohmann::json(t_disc.median_ms);
   j["speedup"] = t_octo.median_ms / t_ours.median_ms;
+  j["ours_cpu_ms_per_frame"] = c_ours.median_ms;
+  j["octomap_cpu_ms_per_frame"] = c_octo.median_ms;
+  j["speedup_cpu"] = c_octo.median_ms / c_ours.median_ms;
+  j["load_average_before"] = load_before;
+  j["load_average_after"] = load_after;
   j["occupied_iou"] = iou;
   j["ours_occupied_voxels"] = stats.occupied_voxels;
   j["octomap_occupied_voxels"] = theirs.size();
