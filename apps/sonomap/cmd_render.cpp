@@ -203,7 +203,7 @@ struct RenderFramesArgs {
   bool ground_truth = false;
   bool lab = false;
   int crf_iterations = 5;
-  std::string size;  // projection image size; empty: the sensor's
+  std::string size = "320x240";  // projection image size (as `sonomap map`); "sensor": native
   double max_depth_m = 0.0;
   int cnn_threads = 2;
 };
@@ -247,7 +247,7 @@ void runRenderFrames(const RenderFramesArgs& args) {
   }
   if (positions.empty()) fail(makeError("--frames '{}': no frame given", args.frames));
   std::optional<std::array<int, 2>> size;
-  if (!args.size.empty()) size = orFail(parseSize("--size", args.size));
+  if (args.size != "sensor") size = orFail(parseSize("--size", args.size));
   if (args.crf_iterations < 0) fail(makeError("--crf-iterations must be >= 0"));
 
   // The network, unless ground truth is asked for or the default model is missing.
@@ -392,7 +392,8 @@ void registerRenderCommands(CLI::App& app) {
   fcmd->add_option("--crf-iterations", fargs->crf_iterations, "Mean-field iterations")
       ->capture_default_str();
   fcmd->add_option("--size", fargs->size,
-                   "Projected image size WIDTHxHEIGHT (default: the sensor's, as `sonomap map`)");
+                   "Projected image size WIDTHxHEIGHT, or sensor (the camera's own size)")
+      ->capture_default_str();
   fcmd->add_option("--max-depth", fargs->max_depth_m,
                    "Drop depth above this (m; default 4, 10 for synthetic data)");
   fcmd->add_option("--cnn-threads", fargs->cnn_threads, "OpenCV DNN threads")

@@ -108,7 +108,15 @@ Expected<Image<Rgb8>> renderFramePanels(const perception::ProjectedImage& image,
   }
   const int w = image.width();
   const int h = image.height();
-  const double scale = options.text_scale;
+  // Labels as large as asked, but small enough for the longest to fit in a panel (small
+  // images, e.g. the 320x240 that `sonomap map` segments); wrapped if still too long.
+  double scale = options.text_scale;
+  for (const std::string* label :
+       {&options.image_label, &options.before_label, &options.after_label}) {
+    const int width_at_1 = std::max(1, textSize(*label, 1.0)[0]);
+    scale = std::min(scale, static_cast<double>(w - 20) / width_at_1);
+  }
+  scale = std::max(scale, 0.35);
 
   std::vector<Image<Rgb8>> panels;
   panels.push_back(labelled(image.color, options.image_label, scale));
@@ -145,20 +153,38 @@ Expected<Image<Rgb8>> renderFramePanels(const perception::ProjectedImage& image,
   style.horizontal = true;
   style.title = options.percentages ? "Categories (pixel share, last panel)" : "Categories";
   style.text_scale = scale * 0.9;
-  const Legend legend = renderLegend(entries, style);
-
   std::vector<const Image<Rgb8>*> row;
   for (const auto& p : panels) row.push_back(&p);
   Image<Rgb8> figure = hconcat(row, 8);
-  const Image<Rgb8>* legend_image = &legend.image;
-  // A legend wider than the panels is kept whole: the figure grows.
-  Image<Rgb8> padded_legend;
-  if (legend.image.width() < figure.width()) {
-    padded_legend = Image<Rgb8>(figure.width(), legend.image.height(), {255, 255, 255});
-    paste(padded_legend, legend.image, (figure.width() - legend.image.width()) / 2, 0);
-    legend_image = &padded_legend;
+
+  // The legend in as many one-row boxes as needed to fit the panels' width (the title in the
+  // first), each centered; a single entry wider than the figure makes the figure grow.
+  std::vector<Image<Rgb8>> legend_rows;
+  std::vector<LegendEntry> pending;
+  const auto flush = [&] {
+    if (pending.empty()) return;
+    legend_rows.push_back(renderLegend(pending, style).image);
+    pending.clear();
+    style.title.clear();
+  };
+  for (const auto& e : entries) {
+    pending.push_back(e);
+    if (pending.size() > 1 && renderLegend(pending, style).image.width() > figure.width()) {
+      pending.pop_back();
+      flush();
+      pending.push_back(e);
+    }
   }
-  figure = vconcat({&figure, legend_image}, 8);
+  flush();
+  std::vector<Image<Rgb8>> centered;
+  for (const auto& r : legend_rows) {
+    Image<Rgb8> c(std::max(figure.width(), r.width()), r.height(), {255, 255, 255});
+    paste(c, r, (c.width() - r.width()) / 2, 0);
+    centered.push_back(std::move(c));
+  }
+  std::vector<const Image<Rgb8>*> column = {&figure};
+  for (const auto& c : centered) column.push_back(&c);
+  figure = vconcat(column, 6);
   if (!options.title.empty()) figure = addCaption(figure, {options.title}, true, scale * 1.1);
   return figure;
 }

@@ -357,19 +357,32 @@ TEST(RenderPng, RoundTripsThroughImread) {
 
 TEST(RenderFramePanels, PanelsSideBySideWithLegend) {
   perception::ProjectedImage image;
-  image.color = Image<Rgb8>(64, 48, {90, 90, 90});
+  image.color = Image<Rgb8>(320, 240, {90, 90, 90});
   perception::CategorySegmentation before;
-  before.labels = Image<std::uint8_t>(64, 48, kUnknownLabel);
-  for (int x = 0; x < 32; ++x) before.labels(x, 10) = 0;
+  before.labels = Image<std::uint8_t>(320, 240, kUnknownLabel);
+  for (int x = 0; x < 160; ++x) before.labels(x, 10) = 0;
   perception::CategorySegmentation after;
-  after.labels = Image<std::uint8_t>(32, 24, 1);  // half size: resized
+  after.labels = Image<std::uint8_t>(160, 120, 1);  // half size: resized
+  for (int x = 0; x < 80; ++x) after.labels(x, 100) = 7;
   const auto fig = renderFramePanels(image, &before, after);
   ASSERT_TRUE(fig.ok()) << fig.error().message;
-  EXPECT_GE(fig->width(), 3 * 64);
-  EXPECT_GT(fig->height(), 48);
+  // Three panels with 8 px gaps; the legend wraps to the panels' width.
+  EXPECT_EQ(fig->width(), 3 * 320 + 2 * 8);
+  EXPECT_GT(fig->height(), 240);
+  // The last panel is the resized CRF output: floor, with the chair row at y = 200..201.
+  const int y0 = fig->height() - 1;  // below everything: white legend margin
+  EXPECT_EQ((*fig)(fig->width() - 1, y0), (Rgb8{255, 255, 255}));
+  bool floor_found = false;
+  bool chair_found = false;
+  for (int y = 0; y < fig->height(); ++y) {
+    floor_found |= (*fig)(2 * 328 + 200, y) == categoryColor(1);
+    chair_found |= (*fig)(2 * 328 + 20, y) == categoryColor(7);
+  }
+  EXPECT_TRUE(floor_found);
+  EXPECT_TRUE(chair_found);
   const auto two = renderFramePanels(image, nullptr, after);
   ASSERT_TRUE(two.ok());
-  EXPECT_LT(two->width(), fig->width());
+  EXPECT_EQ(two->width(), 2 * 320 + 8);
   perception::CategorySegmentation empty;
   EXPECT_FALSE(renderFramePanels(image, nullptr, empty).ok());
 }
