@@ -174,7 +174,9 @@ Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& m,
     auto db = acoustics::MaterialDatabase::loadDefault();
     if (!db) return db.error();
     const auto assignment = acoustics::MaterialAssignment::paperDefault();
-    if (output.mesh != pipeline::MeshFormat::kNone) {
+    if (output.mesh != pipeline::MeshFormat::kNone && !m.occupiedBounds()) {
+      out.warnings.push_back("no surface mesh: the map has no occupied voxels");
+    } else if (output.mesh != pipeline::MeshFormat::kNone) {
       Status s = timed("mesh", [&]() -> Status {
         auto mesh = exporting::extractSurfaceMesh(m, assignment);
         if (!mesh) return mesh.error();
@@ -197,7 +199,9 @@ Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& m,
       }
     }
   }
-  if (output.render_map && m.occupiedBounds()) {
+  if (output.render_map && !m.occupiedBounds()) {
+    out.warnings.push_back("no map renders: the map has no occupied voxels");
+  } else if (output.render_map) {
     Status s = timed("renders", [&]() -> Status {
       for (const auto mode : {render::MapColoring::kColor, render::MapColoring::kMaterial}) {
         render::MapFigureOptions figure;
