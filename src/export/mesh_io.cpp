@@ -327,6 +327,10 @@ Expected<TriangleMesh> parsePly(std::string_view all, const std::string& source)
       long count = 0;
       if (w.size() != 3 || !parseLong(w[2], count) || count < 0)
         return makeError("{}: bad element line", where());
+      // Vertex indices and colors refer to one vertex list: a second one is ambiguous.
+      if (w[1] == "vertex" && std::any_of(elements.begin(), elements.end(),
+                                          [](const PlyElement& e) { return e.name == "vertex"; }))
+        return makeError("{}: a second 'vertex' element", where());
       elements.push_back({std::string(w[1]), static_cast<std::size_t>(count), {}});
     } else if (w[0] == "property") {
       if (elements.empty()) return makeError("{}: property before any element", where());

@@ -201,5 +201,13 @@ TEST(BadPly, FloatListLengthsIndicesAndMaterials) {
   EXPECT_EQ(plyError(header + vertices + floats({3, 0, 1, 2, 1})), "(accepted)");
 }
 
+// Found by the ply fuzz target (fuzz/regressions/ply/two_vertex_elements.ply): a second vertex
+// element without colors left fewer colors than vertices.
+TEST(BadPly, SecondVertexElement) {
+  EXPECT_EQ(plyError("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float "
+                     "y\nproperty float z\nelement vertex 1\nproperty float x\nend_header\n"),
+            "room.ply: line 7: a second 'vertex' element");
+}
+
 }  // namespace
 }  // namespace sonomap::exporting
