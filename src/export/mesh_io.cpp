@@ -387,6 +387,9 @@ Expected<TriangleMesh> parsePly(std::string_view all, const std::string& source)
           "<name>' header lines) or 'category'",
           source);
     }
+    // An element without properties holds no data, whatever its count (a count of 10^12 would
+    // otherwise loop without reading a byte).
+    if (e.properties.empty()) continue;
     const bool colors = is_vertex && ir >= 0 && ig >= 0 && ib >= 0;
     std::vector<double> values(e.properties.size());
     std::vector<std::uint32_t> list;

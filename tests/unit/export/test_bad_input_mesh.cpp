@@ -209,5 +209,15 @@ TEST(BadPly, SecondVertexElement) {
             "room.ply: line 7: a second 'vertex' element");
 }
 
+// Found by the ply fuzz target (fuzz/regressions/ply/huge_empty_element.ply): an element with a
+// huge count and no properties looped for hours without reading anything.
+TEST(BadPly, HugeElementWithoutPropertiesIsSkipped) {
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement junk 1000000000000\ncomment material 0 concrete\nelement "
+      "vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty "
+      "list uchar int vertex_indices\nproperty uchar material\nend_header\n";
+  EXPECT_EQ(plyError(header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2 0\n"), "(accepted)");
+}
+
 }  // namespace
 }  // namespace sonomap::exporting
