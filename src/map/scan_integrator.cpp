@@ -130,8 +130,15 @@ void DenseFreeGrid::gatherInto(std::int64_t bx, std::int64_t by, std::int64_t bz
 namespace {
 
 // Finite test without Eigen's (p - p) temporary.
-[[nodiscard]] inline bool isFinite(const Eigen::Vector3f& p) {
-  return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
+// Finite and with keys inside int32 at half the voxel size (octant keys), with slack for the
+// one-voxel margins of the scan's key box: a coordinate beyond that cannot be a voxel key, so the
+// point is skipped like a non-finite one (converting it would be undefined behaviour).
+[[nodiscard]] inline bool isUsable(const Eigen::Vector3f& p, double inv_resolution) {
+  constexpr double kMaxKey = 1073741760.0;  // 2^30 - 64
+  const auto ok = [&](float c) {
+    return std::abs(static_cast<double>(c) * inv_resolution) < kMaxKey;
+  };
+  return ok(p.x()) && ok(p.y()) && ok(p.z());  // false for NaN and inf
 }
 
 // pointToKey with a truncating conversion and a correction instead of std::floor (SSE2 has no
@@ -216,7 +223,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   const double resolution = map.options_.resolution_m;
   const double inv_resolution = map.inv_resolution_;
   const bool limited = options.max_range_m > 0.0;
-  if (!origin_W.allFinite()) {
+  if (!isUsable(origin_W, inv_resolution)) {
     stats.skipped_nonfinite = cloud_W.size();
     return stats;
   }
@@ -230,7 +237,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   std::size_t finite = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = points[i];
-    if (!isFinite(p)) continue;
+    if (!isUsable(p, inv_resolution)) continue;
     ++finite;
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
@@ -239,7 +246,8 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   if (finite == 0) return stats;
   VoxelKey min_key = pointToKey(lo, inv_resolution);
   VoxelKey max_key = pointToKey(hi, inv_resolution);
-  if (limited) {
+  // (A max range beyond the key range limits nothing the box does not already.)
+  if (limited && options.max_range_m * inv_resolution < 1e9) {
     const VoxelKey reach_lo = pointToKey(
         Eigen::Vector3d(origin_W.cast<double>().array() - options.max_range_m), inv_resolution);
     const VoxelKey reach_hi = pointToKey(
@@ -280,7 +288,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
     std::uint8_t* taken = nullptr;
     for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = points[i];
-      if (!isFinite(p)) continue;
+      if (!isUsable(p, inv_resolution)) continue;
       Eigen::Vector3f end = p;
       const bool beyond = limited && rayLength(origin_W, p) > options.max_range_m;
       if (beyond) {

@@ -49,7 +49,7 @@ struct IntegrationOptions {
 /// What one scan did.
 struct ScanStats {
   std::size_t points = 0;             ///< points given
-  std::size_t skipped_nonfinite = 0;  ///< NaN / inf points, ignored
+  std::size_t skipped_nonfinite = 0;  ///< NaN / inf points (or beyond the int32 key range), ignored
   std::size_t beyond_max_range = 0;   ///< points that only cleared free space
   std::size_t hit_voxels = 0;         ///< distinct voxels updated as occupied
   std::size_t free_voxels = 0;        ///< distinct voxels updated as free

@@ -229,7 +229,7 @@ TEST(MapEdgeCases, PointsOnVoxelBordersAndNegativeCoordinates) {
 // key box spans 2^31 voxels and ScanScratch::reset throws std::length_error (an abort in the
 // CLI). Expected: such points are skipped and counted like non-finite ones. Disabled until
 // src/map/scan_integrator.cpp checks the range (docs/reliability.md, "Known gaps").
-TEST(MapEdgeCases, DISABLED_PointsBeyondTheKeyRangeAreSkipped) {
+TEST(MapEdgeCases, PointsBeyondTheKeyRangeAreSkipped) {
   VoxelMap m(MapOptions{0.001, {}});
   const auto stats = m.integrateScan({0, 0, 0}, cloudOf({{1e7f, 0, 0}, {0.5f, 0, 0}}));
   EXPECT_EQ(stats.skipped_nonfinite, 1u);
