@@ -28,6 +28,7 @@ struct BenchPipelineArgs {
   int image_height_px = 240;
   double sensor_rate_hz = 30.0;
   int keyframe_interval = 5;
+  int cnn_threads = 1;
   bool skip_offline = false;
 };
 
@@ -61,6 +62,7 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   perception.model = args.model;
   perception.image_width_px = args.image_width_px;
   perception.image_height_px = args.image_height_px;
+  perception.cnn_threads = args.cnn_threads;
   const auto labeling = orFail(PerceptionLabeling::create(perception, "sonomap bench pipeline"));
   if (!labeling) fail(makeError("bench pipeline needs a segmentation model (--model)"));
   std::printf("machine: %s, %u hardware threads\n", cpuName().c_str(),
@@ -152,6 +154,7 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
       {"model", labeling->description()},
       {"resolution_m", args.resolution_m},
       {"threads", args.threads},
+      {"cnn_threads", args.cnn_threads},
       {"mapping_ms_per_frame", mapping_ms},
       {"mapping_fps", mapping_fps},
       {"offline_fps", offline_fps},
@@ -192,6 +195,7 @@ void registerPipelineBench(CLI::App& bench) {
   cmd->add_option("--keyframe-interval", args->keyframe_interval,
                   "Real-time: a keyframe every N frames (when the worker is free)")
       ->capture_default_str();
+  cmd->add_option("--cnn-threads", args->cnn_threads, "OpenCV DNN threads")->capture_default_str();
   cmd->add_flag("--skip-offline", args->skip_offline, "Skip the offline (every frame) pass");
   cmd->callback([args] { runBenchPipeline(*args); });
 }
