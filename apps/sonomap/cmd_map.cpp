@@ -220,6 +220,10 @@ void runMap(const MapArgs& args) {
     camera_up_sum_W = stats.camera_up_sum_W;
     points = stats.points;
     wall_s = stats.wall_s;
+    if (stats.frames_without_points > 0) {
+      notes.push_back(fmt::format("{} of {} frames had no valid depth in range",
+                                  stats.frames_without_points, stats.frames));
+    }
     stage_s.emplace_back("load (decode + back-projection)", stats.load_s);
     stage_s.emplace_back("integration (ray casting)", stats.integrate_s);
     notes.push_back(fmt::format(

@@ -126,6 +126,7 @@ Expected<GeometryMappingStats> mapGeometry(const io::FrameSource& source, map::V
     stats.integrate_s += secondsSince(start);
     ++stats.frames;
     stats.camera_up_sum_W += scan->camera_up_W;
+    if (scan->cloud_W.points.empty()) ++stats.frames_without_points;
     stats.points += s.points - s.skipped_nonfinite;
     stats.skipped_nonfinite += s.skipped_nonfinite;
     stats.invalid_depth += scan->cloud_stats.invalid_depth;

@@ -74,12 +74,13 @@ struct GeometryMappingOptions {
 
 struct GeometryMappingStats {
   std::size_t frames = 0;
-  std::size_t points = 0;              ///< points integrated
-  std::size_t invalid_depth = 0;       ///< pixels without valid depth
-  std::size_t out_of_depth_range = 0;  ///< pixels outside the depth range
-  std::size_t skipped_nonfinite = 0;   ///< non-finite points the map skipped
-  double load_s = 0.0;                 ///< decoding + back-projection (overlapped with integration)
-  double integrate_s = 0.0;            ///< VoxelMap::integrateScan
+  std::size_t points = 0;                 ///< points integrated
+  std::size_t invalid_depth = 0;          ///< pixels without valid depth
+  std::size_t out_of_depth_range = 0;     ///< pixels outside the depth range
+  std::size_t skipped_nonfinite = 0;      ///< non-finite points the map skipped
+  std::size_t frames_without_points = 0;  ///< frames with no valid depth in range
+  double load_s = 0.0;       ///< decoding + back-projection (overlapped with integration)
+  double integrate_s = 0.0;  ///< VoxelMap::integrateScan
   double wall_s = 0.0;
   /// Sum of the frames' camera "up" vectors: its direction is the scene's up for a camera held
   /// roughly level (datasets whose world frame is not z-up, e.g. 7-Scenes).
