@@ -77,15 +77,6 @@ std::string loadAverage() {
   return in ? text : "unknown";
 }
 
-std::string cpuModel() {
-  std::ifstream in("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  }
-  return "unknown";
-}
-
 void runBenchMapping(const BenchMappingArgs& args) {
   map::MapOptions map_options;
   map_options.resolution_m = args.resolution_m;
@@ -181,7 +172,7 @@ void runBenchMapping(const BenchMappingArgs& args) {
 
   const Timing t_ours = summarize(ours_ms), t_octo = summarize(octo_ms);
   const Timing c_ours = summarize(ours_cpu_ms), c_octo = summarize(octo_cpu_ms);
-  std::printf("machine: %s, %u hardware threads\n", cpuModel().c_str(),
+  std::printf("machine: %s, %u hardware threads\n", cpuModelName().c_str(),
               std::thread::hardware_concurrency());
   std::printf("%-28s %10s %10s %10s\n", "ms per frame", "median", "min", "max");
   std::printf("%-28s %10.2f %10.2f %10.2f\n", "sonomap", t_ours.median_ms, t_ours.min_ms,
@@ -234,7 +225,7 @@ void runBenchMapping(const BenchMappingArgs& args) {
   j["octomap_occupied_voxels"] = theirs.size();
   j["ours_bytes_per_occupied_voxel"] = ours_bpv;
   j["octomap_bytes_per_occupied_voxel"] = octo_bpv;
-  j["machine"] = cpuModel();
+  j["machine"] = cpuModelName();
   std::printf("%s\n", j.dump().c_str());
 }
 

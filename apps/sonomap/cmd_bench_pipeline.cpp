@@ -32,15 +32,6 @@ struct BenchPipelineArgs {
   bool skip_offline = false;
 };
 
-std::string cpuName() {
-  std::ifstream in("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  }
-  return "unknown";
-}
-
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -65,7 +56,7 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   perception.cnn_threads = args.cnn_threads;
   const auto labeling = orFail(PerceptionLabeling::create(perception, "sonomap bench pipeline"));
   if (!labeling) fail(makeError("bench pipeline needs a segmentation model (--model)"));
-  std::printf("machine: %s, %u hardware threads\n", cpuName().c_str(),
+  std::printf("machine: %s, %u hardware threads\n", cpuModelName().c_str(),
               std::thread::hardware_concurrency());
   std::printf("dataset: %s\nlabels: %s\nmap: %.3f m, octant rays, %d ray-casting thread(s)\n",
               source->description().c_str(), labeling->description().c_str(), args.resolution_m,
@@ -148,7 +139,7 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
       r.keyframes_labelled, r.keyframeHz(), labelling_median, pipeline::median(r.label_latency_ms));
 
   nlohmann::json j = {
-      {"machine", cpuName()},
+      {"machine", cpuModelName()},
       {"hardware_threads", std::thread::hardware_concurrency()},
       {"dataset", args.dataset},
       {"model", labeling->description()},

@@ -32,6 +32,9 @@ using FrameRange = pipeline::FrameRange;
 /// ~/.local/share/sonomap/models. Every command that loads a model searches it.
 [[nodiscard]] std::filesystem::path userModelsDir();
 
+/// The CPU's model name from /proc/cpuinfo, for benchmark reports; "unknown" if not found.
+[[nodiscard]] std::string cpuModelName();
+
 // One registration function per subcommand family (defined in cmd_<name>.cpp). Benchmarks
 // register under the `bench` subcommand that main.cpp creates.
 void registerMapCommands(CLI::App& app);        // map, info
