@@ -4,9 +4,11 @@
 
 #include <cerrno>
 
+#include <algorithm>
 #include <fstream>
-#include <regex>
+#include <optional>
 #include <sstream>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
@@ -19,6 +21,26 @@ namespace {
 
 bool isCheckpointMap(const std::string& name) {
   return name.starts_with("checkpoint-") && name.ends_with(".smap");
+}
+
+bool allDigits(std::string_view s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// The writer's pid of a writeFileAtomically temporary, ".<name>.tmp.<pid>.<n>"; nullopt for any
+// other name.
+std::optional<long> temporaryWriterPid(std::string_view name) {
+  if (name.size() < 2 || name[0] != '.') return std::nullopt;
+  const std::size_t last_dot = name.rfind('.');
+  if (last_dot == std::string_view::npos || !allDigits(name.substr(last_dot + 1))) {
+    return std::nullopt;
+  }
+  const std::size_t pid_dot = name.rfind('.', last_dot - 1);
+  if (pid_dot == std::string_view::npos || pid_dot < 5) return std::nullopt;
+  const std::string_view pid = name.substr(pid_dot + 1, last_dot - pid_dot - 1);
+  if (!allDigits(pid) || pid.size() > 9) return std::nullopt;
+  if (name.substr(pid_dot - 4, 4) != ".tmp" || pid_dot - 4 < 2) return std::nullopt;
+  return std::stol(std::string(pid));
 }
 
 }  // namespace
@@ -94,18 +116,14 @@ void removeCheckpoint(const std::filesystem::path& dir) {
 }
 
 std::size_t removeStaleTemporaries(const std::filesystem::path& dir) {
-  static const std::regex kTemporary(R"(\..+\.tmp\.(\d{1,9})\.\d+)");
   std::size_t removed = 0;
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
     const std::string name = entry.path().filename().string();
-    std::smatch match;
-    if (!std::regex_match(name, match, kTemporary)) continue;
-    const long pid = std::stol(match[1].str());
+    const auto pid = temporaryWriterPid(name);
+    if (!pid) continue;
     // A live writer (kill(pid, 0) succeeds or is denied) keeps its file.
-    if (pid > 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM)) {
-      continue;
-    }
+    if (*pid > 0 && (::kill(static_cast<pid_t>(*pid), 0) == 0 || errno == EPERM)) continue;
     if (std::filesystem::remove(entry.path(), ec)) ++removed;
   }
   return removed;
