@@ -54,13 +54,20 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   perception.image_width_px = args.image_width_px;
   perception.image_height_px = args.image_height_px;
   perception.cnn_threads = args.cnn_threads;
+  // Each mode with the model `sonomap map` would pick for it (they differ without --model).
   const auto labeling = orFail(PerceptionLabeling::create(perception, "sonomap bench pipeline"));
-  if (!labeling) fail(makeError("bench pipeline needs a segmentation model (--model)"));
+  const auto realtime_labeling =
+      orFail(PerceptionLabeling::create(perception, "sonomap bench pipeline", true));
+  if (!labeling || !realtime_labeling) {
+    fail(makeError("bench pipeline needs a segmentation model (--model)"));
+  }
   std::printf("machine: %s, %u hardware threads\n", cpuModelName().c_str(),
               std::thread::hardware_concurrency());
-  std::printf("dataset: %s\nlabels: %s\nmap: %.3f m, octant rays, %d ray-casting thread(s)\n",
-              source->description().c_str(), labeling->description().c_str(), args.resolution_m,
-              args.threads);
+  std::printf(
+      "dataset: %s\nlabels (offline): %s\nlabels (real-time keyframes): %s\nmap: %.3f m, octant "
+      "rays, %d ray-casting thread(s)\n",
+      source->description().c_str(), labeling->description().c_str(),
+      realtime_labeling->description().c_str(), args.resolution_m, args.threads);
 
   io::CloudOptions cloud;  // full 640x480 clouds, depth 0.1..4 m
   map::IntegrationOptions integration;
@@ -120,7 +127,7 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   realtime.frames = realtime_range;
   realtime.cloud = cloud;
   realtime.integration = integration;
-  realtime.labeler = labeling->labeler();
+  realtime.labeler = realtime_labeling->labeler();
   realtime.keyframes = {args.keyframe_interval, 0.0, 0.0};
   realtime.sensor_rate_hz = args.sensor_rate_hz;
   realtime.preload = true;
@@ -129,20 +136,23 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   const double geometry_median = pipeline::median(r.geometry_ms);
   const double geometry_p95 = percentile(r.geometry_ms, 0.95);
   const double labelling_median = pipeline::median(r.labelling_ms);
+  const double labelling_p95 = percentile(r.labelling_ms, 0.95);
   std::printf(
       "real-time at %.0f Hz: %zu of %zu frames integrated (%zu dropped), %.1f frames/s; geometry "
       "(back-projection + map) median %.1f ms, p95 %.1f ms, max %.1f ms per frame; %zu keyframes "
-      "labelled at %.2f Hz (labelling median %.0f ms, latency median %.0f ms)\n",
+      "labelled at %.2f Hz (labelling median %.0f ms, p95 %.0f ms, latency median %.0f ms)\n",
       args.sensor_rate_hz, r.frames_integrated, r.frames_offered, r.frames_dropped, r.geometryFps(),
       geometry_median, geometry_p95,
       r.geometry_ms.empty() ? 0.0 : *std::max_element(r.geometry_ms.begin(), r.geometry_ms.end()),
-      r.keyframes_labelled, r.keyframeHz(), labelling_median, pipeline::median(r.label_latency_ms));
+      r.keyframes_labelled, r.keyframeHz(), labelling_median, labelling_p95,
+      pipeline::median(r.label_latency_ms));
 
   nlohmann::json j = {
       {"machine", cpuModelName()},
       {"hardware_threads", std::thread::hardware_concurrency()},
       {"dataset", args.dataset},
       {"model", labeling->description()},
+      {"realtime_model", realtime_labeling->description()},
       {"resolution_m", args.resolution_m},
       {"threads", args.threads},
       {"cnn_threads", args.cnn_threads},
@@ -159,6 +169,7 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
       {"realtime_keyframe_hz", r.keyframeHz()},
       {"realtime_keyframes", r.keyframes_labelled},
       {"realtime_labelling_ms_median", labelling_median},
+      {"realtime_labelling_ms_p95", labelling_p95},
   };
   std::printf("%s\n", j.dump().c_str());
 }
@@ -176,7 +187,9 @@ void registerPipelineBench(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--resolution", args->resolution_m, "Voxel size (m)")->capture_default_str();
   cmd->add_option("--threads", args->threads, "Ray-casting threads")->capture_default_str();
-  cmd->add_option("--model", args->model, "Segmentation model (default: mosaic_r3_scores)");
+  cmd->add_option("--model", args->model,
+                  "Segmentation model for both modes (default: as `sonomap map`, mosaic_r3_scores "
+                  "offline and mosaic_r3_384x512_scores for real-time keyframes when installed)");
   cmd->add_option("--image-width", args->image_width_px, "Segmentation image width")
       ->capture_default_str();
   cmd->add_option("--image-height", args->image_height_px, "Segmentation image height")

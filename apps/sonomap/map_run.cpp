@@ -28,10 +28,22 @@ double secondsSince(Clock::time_point start) {
 }  // namespace
 
 Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
-    const pipeline::MapConfig::Perception& config, const std::string& command) {
+    const pipeline::MapConfig::Perception& config, const std::string& command, bool realtime) {
   if (!config.enabled) return std::shared_ptr<PerceptionLabeling>();
   const std::string name = config.model.empty() ? perception::kDefaultModelName : config.model;
   auto info = perception::resolveModel(name, {userModelsDir()});
+  if (realtime && config.model.empty()) {
+    auto fast = perception::resolveModel(perception::kRealtimeModelName, {userModelsDir()});
+    if (fast) {
+      info = std::move(fast);
+    } else if (info) {
+      std::fprintf(stderr,
+                   "%s: note: the real-time default %s is not installed (scripts/setup makes it: "
+                   "scripts/fetch-models --from ../shared/models --model mosaic_r3 --input-size "
+                   "384x512); keyframes use %s, at about half the rate\n",
+                   command.c_str(), perception::kRealtimeModelName, name.c_str());
+    }
+  }
   if (!info && config.model.empty()) {
     std::fprintf(stderr,
                  "%s: warning: default model not available (%s); mapping geometry and color only "
@@ -47,6 +59,9 @@ Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
   labeling->mapping_ = std::move(*mapping);
   perception::OnnxSegmenterOptions seg_options;
   seg_options.num_threads = config.cnn_threads;
+  // A model that does not match its manifest fails before the first frame, and the first (slow,
+  // allocating) inference does not land on a real-time keyframe.
+  seg_options.validate_on_load = true;
   auto segmenter = perception::createOnnxSegmenter(*info, seg_options);
   if (!segmenter) return segmenter.error();
   labeling->segmenter_ = std::move(*segmenter);

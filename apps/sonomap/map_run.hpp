@@ -25,11 +25,13 @@ namespace sonomap::app {
 /// of its stage times. Thread-safe: one frame at a time goes through the network.
 class PerceptionLabeling {
  public:
-  /// The model named in `config` (or the default one). nullptr with a warning on stderr when
-  /// labels are off or the default model is not installed; a named model that cannot be loaded
+  /// The model named in `config` (or the default one: for `realtime` keyframes the faster
+  /// kRealtimeModelName when installed, else kDefaultModelName). nullptr with a warning on stderr
+  /// when labels are off or no default model is installed; a named model that cannot be loaded
   /// is an error.
   static Expected<std::shared_ptr<PerceptionLabeling>> create(
-      const pipeline::MapConfig::Perception& config, const std::string& command);
+      const pipeline::MapConfig::Perception& config, const std::string& command,
+      bool realtime = false);
 
   /// The labeler for the pipeline. Frames whose index is in `render_frames` also get a figure
   /// (image, CNN, CRF) written to `frames_dir`/frame_NNNNNN.png.

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 #include <octomap/ColorOcTree.h>
+#include <unistd.h>
 
 #include "sonomap/export/octomap_export.hpp"
 #include "sonomap/export/ply_export.hpp"
@@ -13,7 +14,11 @@ namespace {
 class MapExports : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() / "sonomap_export_test";
+    // One folder per test and process: ctest -j runs the tests of this fixture side by side.
+    dir_ = std::filesystem::temp_directory_path() /
+           ("sonomap_export_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     PointCloud c;

@@ -2,6 +2,7 @@
 // kitchen frame plausibly, scores and labels files agree, and bad models give clear errors.
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -149,7 +150,11 @@ fs::path writeManifest(const fs::path& dir, const std::string& name, const fs::p
 class BadModels : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / "sonomap_bad_models_test";
+    // One folder per test and process: ctest -j runs the tests of this fixture side by side.
+    dir_ = fs::temp_directory_path() /
+           ("sonomap_bad_models_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

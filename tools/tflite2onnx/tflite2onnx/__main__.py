@@ -7,6 +7,7 @@ import sys
 sys.dont_write_bytecode = True
 
 from .convert import SUPPORTED_OPS, ConversionError  # noqa: E402
+from .input_size import parse_size  # noqa: E402
 from .tflite import TFLiteError  # noqa: E402
 from .tool import convert_file  # noqa: E402
 
@@ -27,15 +28,20 @@ def main(argv=None):
     p.add_argument("--input-offset", type=float, default=None)
     p.add_argument("--label-set", help="label set for the manifests (default ade20k)")
     p.add_argument("--no-manifest", action="store_true", help="write only the ONNX files")
+    p.add_argument("--input-size", metavar="HxW",
+                   help="re-target the network to this input, height x width (e.g. 384x512 for "
+                        "4:3 images); the name gets _HxW")
     args = p.parse_args(argv)
     if args.input_offset is not None and args.input_scale is None:
         p.error("--input-offset needs --input-scale")
     try:
+        input_size = parse_size(args.input_size) if args.input_size else None
         result = convert_file(args.model, args.out_dir, name=args.name,
                               input_scale=args.input_scale,
                               input_offset=args.input_offset or 0.0
                               if args.input_scale is not None else None,
-                              label_set=args.label_set, write_manifests=not args.no_manifest)
+                              label_set=args.label_set, write_manifests=not args.no_manifest,
+                              input_size=input_size)
     except (TFLiteError, ConversionError, ValueError) as e:
         print(f"tflite2onnx: error: {e}", file=sys.stderr)
         return 1
@@ -45,7 +51,7 @@ def main(argv=None):
     ops = ", ".join(f"{k} x{v}" for k, v in sorted(result["operators"].items()))
     known = f" (known model {result['known']})" if result["known"] else ""
     print(f"{args.model}{known}: {result['num_classes']} classes, input "
-          f"{result['size_px']}x{result['size_px']}; operators: {ops}")
+          f"{result['height_px']}x{result['width_px']}; operators: {ops}")
     for path in result["written"]:
         print(f"  wrote {path}")
     return 0

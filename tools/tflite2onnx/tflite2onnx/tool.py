@@ -4,14 +4,17 @@ import os
 
 from . import catalog
 from .convert import convert
+from .input_size import with_input_size
 from .tflite import read_model
 
 
 def convert_file(path, out_dir, name=None, input_scale=None, input_offset=None,
-                 label_set=None, write_manifests=True, known=None):
+                 label_set=None, write_manifests=True, known=None, input_size=None):
     """Converts the TFLite file `path`. A file whose md5 is a known model's (or `known`) gets that
-    model's name, input normalisation and manifest text unless overridden. Returns a dict with
-    the written paths and facts. Raises TFLiteError / ConversionError / OSError."""
+    model's name, input normalisation and manifest text unless overridden. `input_size`
+    (height, width) re-targets the network to that input (input_size.py); the name then gets
+    "_<H>x<W>". Returns a dict with the written paths and facts. Raises TFLiteError /
+    ConversionError / OSError."""
     if known is None:
         known = catalog.by_md5(catalog.md5_of(path))
     if known is not None:
@@ -31,6 +34,12 @@ def convert_file(path, out_dir, name=None, input_scale=None, input_offset=None,
                          f"{known.key} has {known.num_classes} classes at {known.size_px} px")
     if in_shape[1] != in_shape[2]:
         raise ValueError(f"{path}: input {in_shape} is not square")
+    height, width = in_shape[1], in_shape[2]
+    if input_size is not None and tuple(input_size) != (height, width):
+        height, width = input_size
+        graphs = {kind: with_input_size(g, height, width, path=f"{path} ({kind})")
+                  for kind, g in graphs.items()}
+        name = f"{name}_{height}x{width}"
     os.makedirs(out_dir, exist_ok=True)
     written = []
     for kind in ("scores", "labels"):
@@ -41,6 +50,9 @@ def convert_file(path, out_dir, name=None, input_scale=None, input_offset=None,
             if known is not None:
                 m = catalog.known_manifest(known, kind)
                 m["name"], m["file"] = f"{name}_{kind}", f"{name}_{kind}.onnx"
+                if (height, width) != (in_shape[1], in_shape[2]):
+                    m["description"] += (f", input re-targeted to {height}x{width} (height x "
+                                         f"width) from {in_shape[1]}x{in_shape[2]}")
             else:
                 m = catalog.manifest(
                     name=f"{name}_{kind}", file=f"{name}_{kind}.onnx",
@@ -50,8 +62,10 @@ def convert_file(path, out_dir, name=None, input_scale=None, input_offset=None,
                     source=f"{os.path.basename(path)}, converted by sonomap's tools/tflite2onnx",
                     size_px=in_shape[1], kind=kind, num_classes=num_classes,
                     label_set=label_set or "ade20k")
+            m["input"]["height"], m["input"]["width"] = height, width
             json_path = os.path.join(out_dir, f"{name}_{kind}.json")
             catalog.write_json(json_path, m)
             written.append(json_path)
     return {"name": name, "written": written, "operators": used, "num_classes": num_classes,
-            "size_px": in_shape[1], "known": known.key if known else None}
+            "size_px": in_shape[1], "height_px": height, "width_px": width,
+            "known": known.key if known else None}
