@@ -125,6 +125,7 @@ void runBench(const BenchArgs& args) {
   report("hole filling (radius 8)", fill_stats, {{"filled_pixels", filled_pixels}});
 
   std::vector<fs::path> dirs(args.model_dirs.begin(), args.model_dirs.end());
+  dirs.push_back(userModelsDir());
   std::vector<perception::ModelInfo> models;
   if (args.models.empty()) {
     for (auto& m : perception::findModels(dirs)) {

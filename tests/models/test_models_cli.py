@@ -107,5 +107,46 @@ class ModelsCliTest(unittest.TestCase):
         self.assertIn("x.tflite: unknown TFLite file", r.stderr)
 
 
+class RealtimeDefaultModelTest(unittest.TestCase):
+    """`sonomap map --realtime` labels keyframes with mosaic_r3_384x512_scores when it is installed
+    (the user folder here), says so and falls back to mosaic_r3_scores when it is not; offline
+    mapping keeps mosaic_r3_scores. Uses the repo's data/ and ../shared/models."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.shared = support.shared_models_dir()
+        cls.sonomap_bin = support.tool("SONOMAP_BIN", "the sonomap binary")
+
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="sonomap-realtime-model-")
+        self.addCleanup(shutil.rmtree, self.tmp)
+        self.env = {"XDG_DATA_HOME": os.path.join(self.tmp, "xdg"), "SONOMAP_MODELS": ""}
+
+    def labels_line(self, *mode):
+        r = support.run([self.sonomap_bin, "map", "synthetic:office:4", "-o",
+                         os.path.join(self.tmp, "out"), "--stride", "4", "--no-renders", *mode],
+                        env=self.env)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        lines = [line for line in r.stderr.splitlines() if "labels from" in line]
+        self.assertEqual(len(lines), 1, r.stderr)
+        return lines[0], r.stderr
+
+    def test_realtime_default_and_fallback(self):
+        realtime = ("--realtime", "--rate", "0")
+        line, err = self.labels_line(*realtime)
+        self.assertIn("labels from mosaic_r3_scores on", line)
+        self.assertIn("note: the real-time default mosaic_r3_384x512_scores is not installed", err)
+        r = support.fetch("--from", self.shared, "--model", "mosaic_r3", "--input-size", "384x512",
+                          env=self.env)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        line, err = self.labels_line(*realtime)
+        self.assertIn("labels from mosaic_r3_384x512_scores on", line)
+        self.assertNotIn("note:", err)
+        line, _ = self.labels_line()  # offline
+        self.assertIn("labels from mosaic_r3_scores on", line)
+        line, _ = self.labels_line(*realtime, "--model", "mosaic_r3_labels")
+        self.assertIn("labels from mosaic_r3_labels on", line)
+
+
 if __name__ == "__main__":
     unittest.main()
