@@ -180,19 +180,23 @@ void runMap(const MapArgs& args) {
   std::vector<std::pair<std::string, double>> stage_s;
   std::vector<std::string> notes;
   Eigen::Vector3d camera_up_sum_W = Eigen::Vector3d::Zero();
-  if (config.realtime.enabled) {
-    pipeline::RealtimeOptions options;
+  // What both modes take alike (their option structs are separate types).
+  const auto set_common = [&](auto& options) {
     options.frames = clipped;
     options.cloud = cloud;
     options.integration = integration;
     options.labeler = labeler;
+    options.guard = guard;
+    options.after_frame = write_checkpoint;
+    options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
+  };
+  if (config.realtime.enabled) {
+    pipeline::RealtimeOptions options;
+    set_common(options);
     options.keyframes = {config.realtime.keyframe_interval, config.realtime.keyframe_translation_m,
                          config.realtime.keyframe_rotation_deg};
     options.sensor_rate_hz = config.realtime.sensor_rate_hz;
     options.queue_capacity = static_cast<std::size_t>(config.realtime.queue_capacity);
-    options.guard = guard;
-    options.after_frame = write_checkpoint;
-    options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
     const auto stats = orFail(pipeline::mapRealtime(*source, m, options, on_progress));
     frames_integrated = stats.frames_integrated;
     camera_up_sum_W = stats.camera_up_sum_W;
@@ -209,13 +213,7 @@ void runMap(const MapArgs& args) {
         stats.keyframeHz(), pipeline::median(stats.label_latency_ms)));
   } else {
     pipeline::GeometryMappingOptions options;
-    options.frames = clipped;
-    options.cloud = cloud;
-    options.integration = integration;
-    options.labeler = labeler;
-    options.guard = guard;
-    options.after_frame = write_checkpoint;
-    options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
+    set_common(options);
     const auto stats = orFail(pipeline::mapGeometry(*source, m, options, on_progress));
     frames_integrated = stats.frames;
     camera_up_sum_W = stats.camera_up_sum_W;

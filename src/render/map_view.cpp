@@ -1,6 +1,7 @@
 #include "sonomap/render/map_view.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <unordered_set>
@@ -15,8 +16,34 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// Faces nearer than this to the camera plane are not drawn (no clipping).
-constexpr double kNearPlaneM = 1e-3;
+/// Faces are clipped at this distance in front of the camera (z in the camera frame), so a view
+/// from inside the room still shows the surfaces right beside the eye.
+constexpr double kNearPlaneM = 0.01;
+
+/// A convex polygon: a face quad, or up to one vertex more once clipped by the near plane.
+struct Polygon {
+  std::array<Eigen::Vector3d, 5> v;
+  int n = 0;
+};
+
+/// The part of the camera-frame quad `q` with z >= kNearPlaneM (Sutherland-Hodgman, one plane).
+Polygon clipNear(const std::array<Eigen::Vector3d, 4>& q) {
+  Polygon out;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d& a = q[static_cast<std::size_t>(i)];
+    const Eigen::Vector3d& b = q[static_cast<std::size_t>((i + 1) & 3)];
+    const bool a_in = a.z() >= kNearPlaneM;
+    const bool b_in = b.z() >= kNearPlaneM;
+    if (a_in) out.v[static_cast<std::size_t>(out.n++)] = a;
+    if (a_in != b_in) {
+      const double t = (kNearPlaneM - a.z()) / (b.z() - a.z());
+      Eigen::Vector3d p = a + t * (b - a);
+      p.z() = kNearPlaneM;  // exactly on the plane despite rounding
+      out.v[static_cast<std::size_t>(out.n++)] = p;
+    }
+  }
+  return out;
+}
 
 struct DrawnVoxel {
   map::VoxelKey key;
@@ -77,21 +104,24 @@ class KeySet {
   std::unordered_set<map::VoxelKey, map::VoxelKeyHash> set_;
 };
 
-/// Z-buffered quad rasterizer: pixel centers inside the (convex, projected) quad, inclusive edges,
-/// inverse depth interpolated affinely in screen space (exact for a planar face).
+/// Z-buffered polygon rasterizer: pixel centers inside the convex, projected polygon, inclusive
+/// edges, inverse depth interpolated affinely in screen space (exact for a planar face).
 class Rasterizer {
  public:
   Rasterizer(MapRender& out) : out_(out), w_(out.image.width()), h_(out.image.height()) {
     inv_depth_.assign(static_cast<std::size_t>(w_) * h_, 0.0f);
   }
 
-  /// Vertices in pixels (x, y) with inverse depth; returns true if the quad touched the image.
-  void drawQuad(const std::array<Eigen::Vector3d, 4>& v, Rgb8 color, std::uint8_t category) {
+  /// Vertices in pixels (x, y) with inverse depth.
+  void drawPolygon(const Polygon& poly, Rgb8 color, std::uint8_t category) {
+    const auto& v = poly.v;
+    const int n = poly.n;
+    if (n < 3) return;
     double min_x = v[0].x();
     double max_x = min_x;
     double min_y = v[0].y();
     double max_y = min_y;
-    for (int i = 1; i < 4; ++i) {
+    for (int i = 1; i < n; ++i) {
       min_x = std::min(min_x, v[i].x());
       max_x = std::max(max_x, v[i].x());
       min_y = std::min(min_y, v[i].y());
@@ -105,28 +135,39 @@ class Rasterizer {
 
     // Signed area (shoelace) fixes the orientation of the edge functions.
     double area2 = 0.0;
-    for (int i = 0; i < 4; ++i) {
-      const auto& a = v[i];
-      const auto& b = v[(i + 1) & 3];
+    for (int i = 0; i < n; ++i) {
+      const auto& a = v[static_cast<std::size_t>(i)];
+      const auto& b = v[static_cast<std::size_t>((i + 1) % n)];
       area2 += a.x() * b.y() - b.x() * a.y();
     }
     if (std::abs(area2) < 1e-12) return;
     const double sign = area2 > 0.0 ? 1.0 : -1.0;
     // Edge i: E(x, y) = A x + B y + C >= 0 inside.
-    std::array<double, 4> ea;
-    std::array<double, 4> eb;
-    std::array<double, 4> ec;
-    for (int i = 0; i < 4; ++i) {
-      const auto& a = v[i];
-      const auto& b = v[(i + 1) & 3];
-      ea[i] = sign * (a.y() - b.y());
-      eb[i] = sign * (b.x() - a.x());
-      ec[i] = sign * (a.x() * b.y() - a.y() * b.x());
+    std::array<double, 5> ea{};
+    std::array<double, 5> eb{};
+    std::array<double, 5> ec{};
+    for (int i = 0; i < n; ++i) {
+      const auto& a = v[static_cast<std::size_t>(i)];
+      const auto& b = v[static_cast<std::size_t>((i + 1) % n)];
+      ea[static_cast<std::size_t>(i)] = sign * (a.y() - b.y());
+      eb[static_cast<std::size_t>(i)] = sign * (b.x() - a.x());
+      ec[static_cast<std::size_t>(i)] = sign * (a.x() * b.y() - a.y() * b.x());
     }
-    // Inverse depth plane through v0, v1, v2: d = P x + Q y + R.
-    const Eigen::Vector3d e1 = v[1] - v[0];
-    const Eigen::Vector3d e2 = v[2] - v[0];
-    const double det = e1.x() * e2.y() - e1.y() * e2.x();
+    // Inverse depth plane d = P x + Q y + R through v0 and the two vertices that span the widest
+    // triangle with it (a clipped polygon can have nearly collinear neighbours).
+    Eigen::Vector3d e1 = v[1] - v[0];
+    Eigen::Vector3d e2 = v[2] - v[0];
+    double det = e1.x() * e2.y() - e1.y() * e2.x();
+    for (int i = 1; i + 1 < n; ++i) {
+      const Eigen::Vector3d a = v[static_cast<std::size_t>(i)] - v[0];
+      const Eigen::Vector3d b = v[static_cast<std::size_t>(i + 1)] - v[0];
+      const double d = a.x() * b.y() - a.y() * b.x();
+      if (std::abs(d) > std::abs(det)) {
+        e1 = a;
+        e2 = b;
+        det = d;
+      }
+    }
     double dp = 0.0;
     double dq = 0.0;
     if (std::abs(det) > 1e-12) {
@@ -138,12 +179,17 @@ class Rasterizer {
     for (int y = y0; y <= y1; ++y) {
       const double py = y + 0.5;
       const double fx = x0 + 0.5;
-      std::array<double, 4> e;
-      for (int i = 0; i < 4; ++i) e[i] = ea[i] * fx + eb[i] * py + ec[i];
+      std::array<double, 5> e{};
+      for (int i = 0; i < n; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        e[k] = ea[k] * fx + eb[k] * py + ec[k];
+      }
       double depth = dp * fx + dq * py + dr;
       const std::size_t row = static_cast<std::size_t>(y) * w_;
       for (int x = x0; x <= x1; ++x) {
-        if (e[0] >= 0.0 && e[1] >= 0.0 && e[2] >= 0.0 && e[3] >= 0.0) {
+        bool inside = true;
+        for (int i = 0; i < n; ++i) inside = inside && e[static_cast<std::size_t>(i)] >= 0.0;
+        if (inside) {
           const std::size_t p = row + static_cast<std::size_t>(x);
           const float d = static_cast<float>(depth);
           if (d > inv_depth_[p]) {
@@ -153,7 +199,8 @@ class Rasterizer {
             out_.covered[p] = 1;
           }
         }
-        for (int i = 0; i < 4; ++i) e[i] += ea[i];
+        for (int i = 0; i < n; ++i)
+          e[static_cast<std::size_t>(i)] += ea[static_cast<std::size_t>(i)];
         depth += dp;
       }
     }
@@ -276,24 +323,22 @@ Expected<MapRender> renderMapView(const map::VoxelMap& map, const Camera& camera
       if (f / 2 == 1) nk.y += (f & 1) ? 1 : -1;
       if (f / 2 == 2) nk.z += (f & 1) ? 1 : -1;
       if (drawn.contains(nk)) continue;
-      std::array<Eigen::Vector3d, 4> quad;
-      bool in_front = true;
+      std::array<Eigen::Vector3d, 4> quad_C;
       for (int k = 0; k < 4; ++k) {
-        const Eigen::Vector3d p =
+        quad_C[static_cast<std::size_t>(k)] =
             center_C +
             corner_C[static_cast<std::size_t>(face_corners[fi][static_cast<std::size_t>(k)])];
-        if (p.z() < kNearPlaneM) {
-          in_front = false;
-          break;
-        }
+      }
+      Polygon poly = clipNear(quad_C);
+      if (poly.n < 3) continue;  // the face is wholly behind the near plane
+      for (int k = 0; k < poly.n; ++k) {
+        Eigen::Vector3d& p = poly.v[static_cast<std::size_t>(k)];
         const double iz = 1.0 / p.z();
-        quad[static_cast<std::size_t>(k)] =
-            Eigen::Vector3d(frame.cx_px + frame.focal_px * p.x() * iz,
+        p = Eigen::Vector3d(frame.cx_px + frame.focal_px * p.x() * iz,
                             frame.cy_px + frame.focal_px * p.y() * iz, iz);
       }
-      if (!in_front) continue;
       ++out.stats.faces;
-      raster.drawQuad(quad, scaled(v.color, shade[fi]), v.category);
+      raster.drawPolygon(poly, scaled(v.color, shade[fi]), v.category);
     }
   }
   for (std::size_t i = 0; i < out.covered.size(); ++i) out.stats.covered_pixels += out.covered[i];

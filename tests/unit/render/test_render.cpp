@@ -74,6 +74,30 @@ TEST(RenderMapView, SingleWallHasItsMaterialColorAtTheCenterAndBackgroundAround)
   EXPECT_NEAR(covered_row, 2.0 * half_w, 2.0);
 }
 
+TEST(RenderMapView, FacesCrossingTheNearPlaneAreClippedNotDropped) {
+  // A floor (top faces at z = 0.1 m) and an eye 3 cm above it looking forward and down: the
+  // bottom image rows see the face right under the eye, which straddles the near plane.
+  map::VoxelMap m(map::MapOptions{kRes, {}});
+  for (int x = -20; x <= 20; ++x) {
+    for (int y = -20; y <= 20; ++y) addVoxel(m, {x, y, 0}, 1);
+  }
+  Camera c;
+  c.eye_W = Eigen::Vector3d(0.05, 0.05, 0.13);
+  c.target_W = Eigen::Vector3d(1.05, 0.05, -0.37);  // about 27 degrees down
+  c.up_W = Eigen::Vector3d::UnitZ();
+  c.width_px = 160;
+  c.height_px = 120;
+  c.vertical_fov_deg = 60.0;  // the bottom row looks about 57 degrees down
+  const auto r = renderMapView(m, c, flat());
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  for (int x = 0; x < 160; ++x) {
+    for (const int y : {119, 110, 100}) {
+      ASSERT_EQ(r->covered(x, y), 1) << "pixel " << x << "," << y;
+      ASSERT_EQ(r->category(x, y), 1) << "pixel " << x << "," << y;
+    }
+  }
+}
+
 TEST(RenderMapView, ShadingScalesTheColorWithinBounds) {
   const map::VoxelMap m = wallMap();
   MapViewOptions o;  // shading on
