@@ -6,14 +6,11 @@
 set -u
 bin=$1
 shared=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+# shellcheck source=lib.sh source-path=SCRIPTDIR
+. "$(dirname "$0")/lib.sh"  # tmp, ok, fail, summary
 cd "$tmp" || exit 1
-passed=0
-failed=0
-ok() { passed=$((passed + 1)); echo "ok   $1"; }
-fail() { failed=$((failed + 1)); echo "FAIL $1"; }
 # expect_error <description> <exact stderr line> <command args...>: exit code 1 and that line.
+# Replaces lib.sh's substring version: here the exact message is the contract, and a failure shows it.
 expect_error() {
   local what=$1 line=$2
   shift 2
@@ -220,5 +217,4 @@ else
   echo "skip model checks: $real not found"
 fi
 
-echo "bad input: $passed passed, $failed failed"
-[ $failed -eq 0 ]
+summary "bad input"

@@ -4,24 +4,8 @@
 set -u
 bin=$1
 shared=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-passed=0
-failed=0
-check() {  # check <description> <condition...>
-  local what=$1
-  shift
-  if "$@"; then passed=$((passed + 1)); echo "ok   $what"; else failed=$((failed + 1)); echo "FAIL $what"; fi
-}
-# expect_error <substring> <command...>: non-zero exit and the substring on stderr.
-expect_error() {
-  local needle=$1
-  shift
-  local err
-  err=$("$@" 2>&1 >/dev/null)
-  local rc=$?
-  [ $rc -ne 0 ] && grep -qF -- "$needle" <<<"$err"
-}
+# shellcheck source=lib.sh source-path=SCRIPTDIR
+. "$(dirname "$0")/lib.sh"  # tmp, check, expect_error, summary
 
 # The embedded demo: needs nothing outside the repository.
 "$bin" demo -o "$tmp/demo" --frames 60 --stride 4 >"$tmp/demo.txt" 2>/dev/null
@@ -70,5 +54,4 @@ else
   echo "skip 7-Scenes checks: $data not found"
 fi
 
-echo "cli: $passed passed, $failed failed"
-[ $failed -eq 0 ]
+summary cli

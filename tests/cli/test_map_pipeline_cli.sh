@@ -6,24 +6,11 @@
 # and no partial file ever sits under a final name.
 set -u
 bin=$1
-tmp=$(mktemp -d)
+# shellcheck source=lib.sh source-path=SCRIPTDIR
+. "$(dirname "$0")/lib.sh"  # tmp, check, expect_error, summary
+# Also kill the background run of the SIGKILL test if the script stops while it runs.
 trap 'kill -9 $pid 2>/dev/null; rm -rf "$tmp"' EXIT
 pid=
-passed=0
-failed=0
-check() {  # check <description> <command...>
-  local what=$1
-  shift
-  if "$@"; then passed=$((passed + 1)); echo "ok   $what"; else failed=$((failed + 1)); echo "FAIL $what"; fi
-}
-expect_error() {  # expect_error <substring> <command...>: non-zero exit, substring on stderr
-  local needle=$1
-  shift
-  local err
-  err=$("$@" 2>&1 >/dev/null)
-  local rc=$?
-  [ $rc -ne 0 ] && grep -qF -- "$needle" <<<"$err"
-}
 # Every file under a final name in <dir> is complete: maps load, PNGs and GLBs have their magic.
 all_complete() {
   local dir=$1 f
@@ -33,7 +20,7 @@ all_complete() {
   done
   for f in "$dir"/*.png; do
     [ -e "$f" ] || continue
-    [ "$(head -c 8 "$f" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] || { echo "  bad png: $f"; return 1; }
+    is_png "$f" || { echo "  bad png: $f"; return 1; }
   done
   return 0
 }
@@ -127,5 +114,4 @@ check "checkpoint removed after the resumed run" test ! -e "$tmp/killed/checkpoi
 check "no temporary file left" test -z "$(ls -A "$tmp/killed" | grep '\.tmp\.')"
 check "resume without a checkpoint" expect_error "no checkpoint to resume from" "$bin" "${run[@]}" -o "$tmp/whole" --resume
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

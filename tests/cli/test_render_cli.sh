@@ -4,27 +4,11 @@
 # truth, no model needed): files, image sizes, and error paths; every check prints ok/FAIL.
 set -u
 bin=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-passed=0
-failed=0
-check() {  # check <description> <condition...>
-  local what=$1
-  shift
-  if "$@"; then passed=$((passed + 1)); echo "ok   $what"; else failed=$((failed + 1)); echo "FAIL $what"; fi
-}
-# expect_error <substring> <command...>: non-zero exit and the substring on stderr.
-expect_error() {
-  local needle=$1
-  shift
-  local err
-  err=$("$@" 2>&1 >/dev/null)
-  local rc=$?
-  [ $rc -ne 0 ] && grep -qF -- "$needle" <<<"$err"
-}
+# shellcheck source=lib.sh source-path=SCRIPTDIR
+. "$(dirname "$0")/lib.sh"  # tmp, check, expect_error, summary
 # png_size <file>: "WIDTHxHEIGHT" from the IHDR chunk, empty if not a PNG.
 png_size() {
-  [ "$(head -c 8 "$1" | od -An -tx1 | tr -d ' \n')" = "89504e470d0a1a0a" ] || return 0
+  is_png "$1" || return 0
   local w h
   w=$(od -An -tu1 -j16 -N4 "$1" | awk '{ print $1 * 16777216 + $2 * 65536 + $3 * 256 + $4 }')
   h=$(od -An -tu1 -j20 -N4 "$1" | awk '{ print $1 * 16777216 + $2 * 65536 + $3 * 256 + $4 }')
@@ -83,5 +67,4 @@ expect_error "not a frame position" "$bin" render-frames synthetic:office:20 --f
   --ground-truth -o "$tmp/x"
 check "frame out of range is a clear error" test $? -eq 0
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary
