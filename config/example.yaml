@@ -31,7 +31,7 @@ perception:
 realtime:
   enabled: false       # true: geometry every frame, segmentation of keyframes in a worker
   sensor_rate_hz: 30   # replay rate; 0: as fast as possible
-  keyframe_interval: 10         # a keyframe at least every N frames (0: pose rule only)
+  keyframe_interval: 5          # a keyframe at least every N frames (0: pose rule only)
   keyframe_translation_m: 0.3   # ... or after the sensor moved this far
   keyframe_rotation_deg: 20     # ... or turned this much
   queue_capacity: 4    # frames waiting for geometry; when full, the oldest is dropped

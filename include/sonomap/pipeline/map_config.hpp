@@ -48,7 +48,9 @@ struct MapConfig {
   struct Realtime {
     bool enabled = false;
     double sensor_rate_hz = 30.0;  ///< replay rate of the dataset; 0: as fast as possible
-    int keyframe_interval = 10;    ///< a keyframe at least every N frames (0: pose rule only)
+    /// A keyframe at least every N frames (0: pose rule only). 5 at 30 Hz offers one every
+    /// 167 ms, more often than the worker finishes one, so the worker never waits long.
+    int keyframe_interval = 5;
     double keyframe_translation_m = 0.3;  ///< ... or when the sensor moved this far
     double keyframe_rotation_deg = 20.0;  ///< ... or turned this much since the last keyframe
     int queue_capacity = 4;               ///< frames waiting for geometry; older ones are dropped
