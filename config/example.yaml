@@ -19,8 +19,8 @@ map:
 
 perception:
   enabled: true        # false: geometry and color only
-  model: ""            # name (sonomap models list) or .onnx/.json path; "": mosaic_r3_scores,
-                       # or for realtime keyframes mosaic_r3_384x512_scores if installed
+  model: ""            # name (sonomap models list) or .onnx/.json path; "": for 4:3 images
+                       # mosaic_r3_384x512_scores if installed, else mosaic_r3_scores
   cnn_threads: 1       # OpenCV DNN threads
   image_width_px: 320  # image rebuilt from the cloud (paper eq. 1), segmented and refined
   image_height_px: 240

@@ -54,20 +54,13 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   perception.image_width_px = args.image_width_px;
   perception.image_height_px = args.image_height_px;
   perception.cnn_threads = args.cnn_threads;
-  // Each mode with the model `sonomap map` would pick for it (they differ without --model).
   const auto labeling = orFail(PerceptionLabeling::create(perception, "sonomap bench pipeline"));
-  const auto realtime_labeling =
-      orFail(PerceptionLabeling::create(perception, "sonomap bench pipeline", true));
-  if (!labeling || !realtime_labeling) {
-    fail(makeError("bench pipeline needs a segmentation model (--model)"));
-  }
+  if (!labeling) fail(makeError("bench pipeline needs a segmentation model (--model)"));
   std::printf("machine: %s, %u hardware threads\n", cpuModelName().c_str(),
               std::thread::hardware_concurrency());
-  std::printf(
-      "dataset: %s\nlabels (offline): %s\nlabels (real-time keyframes): %s\nmap: %.3f m, octant "
-      "rays, %d ray-casting thread(s)\n",
-      source->description().c_str(), labeling->description().c_str(),
-      realtime_labeling->description().c_str(), args.resolution_m, args.threads);
+  std::printf("dataset: %s\nlabels: %s\nmap: %.3f m, octant rays, %d ray-casting thread(s)\n",
+              source->description().c_str(), labeling->description().c_str(), args.resolution_m,
+              args.threads);
 
   io::CloudOptions cloud;  // full 640x480 clouds, depth 0.1..4 m
   map::IntegrationOptions integration;
@@ -127,7 +120,7 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   realtime.frames = realtime_range;
   realtime.cloud = cloud;
   realtime.integration = integration;
-  realtime.labeler = realtime_labeling->labeler();
+  realtime.labeler = labeling->labeler();
   realtime.keyframes = {args.keyframe_interval, 0.0, 0.0};
   realtime.sensor_rate_hz = args.sensor_rate_hz;
   realtime.preload = true;
@@ -152,7 +145,6 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
       {"hardware_threads", std::thread::hardware_concurrency()},
       {"dataset", args.dataset},
       {"model", labeling->description()},
-      {"realtime_model", realtime_labeling->description()},
       {"resolution_m", args.resolution_m},
       {"threads", args.threads},
       {"cnn_threads", args.cnn_threads},
@@ -188,8 +180,8 @@ void registerPipelineBench(CLI::App& bench) {
   cmd->add_option("--resolution", args->resolution_m, "Voxel size (m)")->capture_default_str();
   cmd->add_option("--threads", args->threads, "Ray-casting threads")->capture_default_str();
   cmd->add_option("--model", args->model,
-                  "Segmentation model for both modes (default: as `sonomap map`, mosaic_r3_scores "
-                  "offline and mosaic_r3_384x512_scores for real-time keyframes when installed)");
+                  "Segmentation model (default: as `sonomap map`, mosaic_r3_384x512_scores for "
+                  "4:3 images if installed, else mosaic_r3_scores)");
   cmd->add_option("--image-width", args->image_width_px, "Segmentation image width")
       ->capture_default_str();
   cmd->add_option("--image-height", args->image_height_px, "Segmentation image height")

@@ -150,8 +150,7 @@ void runMap(const MapArgs& args) {
       config.map.exact_rays ? map::RaySubsampling::kNone : map::RaySubsampling::kPerEndpointOctant;
 
   std::fprintf(stderr, "sonomap map: %s\n", source->description().c_str());
-  const auto labeling =
-      orFail(PerceptionLabeling::create(config.perception, "sonomap map", config.realtime.enabled));
+  const auto labeling = orFail(PerceptionLabeling::create(config.perception, "sonomap map"));
   pipeline::CloudLabeler labeler;
   if (labeling) {
     std::fprintf(stderr, "sonomap map: labels from %s\n", labeling->description().c_str());
@@ -368,8 +367,8 @@ void registerMapCommands(CLI::App& app) {
   option(cmd, a, "--max-memory", "Stop with an error when the map exceeds this (MiB; 0: off)",
          &MapConfig::map, &MapConfig::Map::max_memory_mib);
   option(cmd, a, "--model",
-         "Segmentation model name or file (default: mosaic_r3_scores if installed; with "
-         "--realtime mosaic_r3_384x512_scores if installed; see `sonomap models list`)",
+         "Segmentation model name or file (default: mosaic_r3_384x512_scores for 4:3 images if "
+         "installed, else mosaic_r3_scores; see `sonomap models list`)",
          &MapConfig::perception, &MapConfig::Perception::model);
   flag(cmd, a, "--no-labels", "Map geometry and color only (no segmentation)",
        &MapConfig::Perception::enabled, &MapConfig::perception, false);

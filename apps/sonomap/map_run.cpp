@@ -28,20 +28,21 @@ double secondsSince(Clock::time_point start) {
 }  // namespace
 
 Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
-    const pipeline::MapConfig::Perception& config, const std::string& command, bool realtime) {
+    const pipeline::MapConfig::Perception& config, const std::string& command) {
   if (!config.enabled) return std::shared_ptr<PerceptionLabeling>();
   const std::string name = config.model.empty() ? perception::kDefaultModelName : config.model;
   auto info = perception::resolveModel(name, {userModelsDir()});
-  if (realtime && config.model.empty()) {
-    auto fast = perception::resolveModel(perception::kRealtimeModelName, {userModelsDir()});
-    if (fast) {
-      info = std::move(fast);
+  const bool four_by_three = config.image_width_px * 3 == config.image_height_px * 4;
+  if (config.model.empty() && four_by_three) {
+    auto matched = perception::resolveModel(perception::kFourByThreeModelName, {userModelsDir()});
+    if (matched) {
+      info = std::move(matched);
     } else if (info) {
       std::fprintf(stderr,
-                   "%s: note: the real-time default %s is not installed (scripts/setup makes it: "
-                   "scripts/fetch-models --from ../shared/models --model mosaic_r3 --input-size "
-                   "384x512); keyframes use %s, at about half the rate\n",
-                   command.c_str(), perception::kRealtimeModelName, name.c_str());
+                   "%s: note: %s (the default for 4:3 images) is not installed; using %s, at about "
+                   "half the speed (scripts/setup makes it: scripts/fetch-models --from "
+                   "../shared/models --model mosaic_r3 --input-size 384x512)\n",
+                   command.c_str(), perception::kFourByThreeModelName, name.c_str());
     }
   }
   if (!info && config.model.empty()) {

@@ -107,10 +107,11 @@ class ModelsCliTest(unittest.TestCase):
         self.assertIn("x.tflite: unknown TFLite file", r.stderr)
 
 
-class RealtimeDefaultModelTest(unittest.TestCase):
-    """`sonomap map --realtime` labels keyframes with mosaic_r3_384x512_scores when it is installed
-    (the user folder here), says so and falls back to mosaic_r3_scores when it is not; offline
-    mapping keeps mosaic_r3_scores. Uses the repo's data/ and ../shared/models."""
+class DefaultMapModelTest(unittest.TestCase):
+    """`sonomap map` labels its 4:3 rebuilt images (320x240 by default, offline and real-time) with
+    mosaic_r3_384x512_scores when it is installed (the user folder here), says so and falls back
+    to mosaic_r3_scores when it is not; other image shapes and --model get what they ask for.
+    Uses the repo's data/ and ../shared/models."""
 
     @classmethod
     def setUpClass(cls):
@@ -118,35 +119,38 @@ class RealtimeDefaultModelTest(unittest.TestCase):
         cls.sonomap_bin = support.tool("SONOMAP_BIN", "the sonomap binary")
 
     def setUp(self):
-        self.tmp = tempfile.mkdtemp(prefix="sonomap-realtime-model-")
+        self.tmp = tempfile.mkdtemp(prefix="sonomap-default-model-")
         self.addCleanup(shutil.rmtree, self.tmp)
         self.env = {"XDG_DATA_HOME": os.path.join(self.tmp, "xdg"), "SONOMAP_MODELS": ""}
 
-    def labels_line(self, *mode):
+    def labels_line(self, *options):
         r = support.run([self.sonomap_bin, "map", "synthetic:office:4", "-o",
-                         os.path.join(self.tmp, "out"), "--stride", "4", "--no-renders", *mode],
+                         os.path.join(self.tmp, "out"), "--stride", "4", "--no-renders", *options],
                         env=self.env)
         self.assertEqual(r.returncode, 0, r.stderr)
         lines = [line for line in r.stderr.splitlines() if "labels from" in line]
         self.assertEqual(len(lines), 1, r.stderr)
         return lines[0], r.stderr
 
-    def test_realtime_default_and_fallback(self):
+    def test_default_fallback_and_overrides(self):
         realtime = ("--realtime", "--rate", "0")
-        line, err = self.labels_line(*realtime)
-        self.assertIn("labels from mosaic_r3_scores on", line)
-        self.assertIn("note: the real-time default mosaic_r3_384x512_scores is not installed", err)
+        for mode in ((), realtime):
+            line, err = self.labels_line(*mode)
+            self.assertIn("labels from mosaic_r3_scores on 320x240", line)
+            self.assertIn("note: mosaic_r3_384x512_scores (the default for 4:3 images) is not "
+                          "installed", err)
         r = support.fetch("--from", self.shared, "--model", "mosaic_r3", "--input-size", "384x512",
                           env=self.env)
         self.assertEqual(r.returncode, 0, r.stderr)
-        line, err = self.labels_line(*realtime)
-        self.assertIn("labels from mosaic_r3_384x512_scores on", line)
+        for mode in ((), realtime):
+            line, err = self.labels_line(*mode)
+            self.assertIn("labels from mosaic_r3_384x512_scores on 320x240", line)
+            self.assertNotIn("note:", err)
+        line, err = self.labels_line("--image-width", "320", "--image-height", "320")
+        self.assertIn("labels from mosaic_r3_scores on 320x320", line)
         self.assertNotIn("note:", err)
-        line, _ = self.labels_line()  # offline
-        self.assertIn("labels from mosaic_r3_scores on", line)
         line, _ = self.labels_line(*realtime, "--model", "mosaic_r3_labels")
         self.assertIn("labels from mosaic_r3_labels on", line)
-
 
 if __name__ == "__main__":
     unittest.main()

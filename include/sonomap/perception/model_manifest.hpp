@@ -80,9 +80,9 @@ struct ModelInfo {
 /// The default model (MOSAIC R3 scores).
 inline constexpr const char* kDefaultModelName = "mosaic_r3_scores";
 
-/// The default for real-time keyframes: MOSAIC R3 re-targeted to 4:3 images (384x512 input,
-/// made by `scripts/fetch-models --model mosaic_r3 --input-size 384x512`). It sees a 4:3 frame
-/// as the 512 network sees it letterboxed (its training protocol), at about half the cost.
-inline constexpr const char* kRealtimeModelName = "mosaic_r3_384x512_scores";
+/// The default for 4:3 images (sonomap map's 320x240 rebuilt frames): MOSAIC R3 re-targeted to a
+/// 384x512 input (`scripts/fetch-models --model mosaic_r3 --input-size 384x512`). It sees a 4:3
+/// frame as the 512 network sees it letterboxed (its training protocol), at about half the cost.
+inline constexpr const char* kFourByThreeModelName = "mosaic_r3_384x512_scores";
 
 }  // namespace sonomap::perception
