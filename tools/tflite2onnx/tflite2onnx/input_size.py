@@ -130,9 +130,9 @@ def with_input_size(model, height, width, path="model"):
                     f"{path}: {_node_name(node)}: its {k}x{k} window with stride {s} tiles the "
                     f"{old_in[axis]}-pixel input exactly but not the {new_in[axis]}-pixel one at "
                     f"{height}x{width}; choose another size")
-        if new_pads != pads:
+        if new_pads != pads:  # only non-zero pads change, so the attribute exists
             attrs["pads"].ints[:] = new_pads
-    new_shapes = _shapes(out)
+            new_shapes = _shapes(out)  # later windows see the shapes these pads give
 
     got = new_shapes[g.output[0].name][-2:]
     if got != expect:
