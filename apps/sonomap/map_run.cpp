@@ -176,22 +176,12 @@ Expected<MapOutputs> writeMapOutputs(const map::VoxelMap& m,
     if (!s) return s.error();
   }
   // OctoMap keys are 16-bit: a map far from the origin or very fine cannot be written as .ot.
-  bool fits_octomap = true;
-  if (output.octomap) {
-    m.forEachObserved([&](const map::VoxelView& v) {
-      for (const std::int32_t k : {v.key.x, v.key.y, v.key.z}) {
-        if (k < -exporting::kOctomapKeyOffset || k >= exporting::kOctomapKeyOffset) {
-          fits_octomap = false;
-        }
-      }
-    });
-    if (!fits_octomap) {
-      out.warnings.push_back(
-          fmt::format("map.ot not written: the map reaches beyond OctoMap's key range (+-32768 "
-                      "voxels, +-{:.0f} "
-                      "m at {} m) from the origin",
-                      exporting::kOctomapKeyOffset * m.resolution_m(), m.resolution_m()));
-    }
+  const bool fits_octomap = !output.octomap || exporting::fitsOctomapKeys(m);
+  if (!fits_octomap) {
+    out.warnings.push_back(
+        fmt::format("map.ot not written: the map reaches beyond OctoMap's key range (+-32768 "
+                    "voxels, +-{:.0f} m at {} m) from the origin",
+                    exporting::kOctomapKeyOffset * m.resolution_m(), m.resolution_m()));
   }
   if (output.octomap && fits_octomap) {
     Status s = timed("OctoMap .ot", [&]() -> Status {

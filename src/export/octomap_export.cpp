@@ -4,16 +4,23 @@
 
 #include "sonomap/core/atomic_file.hpp"
 #include "sonomap/core/category.hpp"
+#include "sonomap/export/octomap_compat.hpp"
 
 namespace sonomap::exporting {
 namespace {
-constexpr std::int32_t kKeyOffset = 32768;  // OctoMap key = sonomap key + 32768 (16-bit keys)
+constexpr std::int32_t kKeyOffset = kOctomapKeyOffset;
 
 bool inOctomapRange(const map::VoxelKey& k) {
   const auto ok = [](std::int32_t v) { return v >= -kKeyOffset && v < kKeyOffset; };
   return ok(k.x) && ok(k.y) && ok(k.z);
 }
 }  // namespace
+
+bool fitsOctomapKeys(const map::VoxelMap& map) {
+  bool fits = true;
+  map.forEachObserved([&](const map::VoxelView& v) { fits = fits && inOctomapRange(v.key); });
+  return fits;
+}
 
 Status exportOctomap(const map::VoxelMap& map, const std::filesystem::path& path,
                      const OctomapExportOptions& options) {

@@ -129,18 +129,6 @@ void DenseFreeGrid::gatherInto(std::int64_t bx, std::int64_t by, std::int64_t bz
 
 namespace {
 
-// Finite test without Eigen's (p - p) temporary.
-// Finite and with keys inside int32 at half the voxel size (octant keys), with slack for the
-// one-voxel margins of the scan's key box: a coordinate beyond that cannot be a voxel key, so the
-// point is skipped like a non-finite one (converting it would be undefined behaviour).
-[[nodiscard]] inline bool isUsable(const Eigen::Vector3f& p, double inv_resolution) {
-  constexpr double kMaxKey = 1073741760.0;  // 2^30 - 64
-  const auto ok = [&](float c) {
-    return std::abs(static_cast<double>(c) * inv_resolution) < kMaxKey;
-  };
-  return ok(p.x()) && ok(p.y()) && ok(p.z());  // false for NaN and inf
-}
-
 // pointToKey with a truncating conversion and a correction instead of std::floor (SSE2 has no
 // rounding instruction); equal to coordToKey for every finite coordinate in key range.
 [[nodiscard]] inline std::int32_t fastCoordToKey(double c, double inv_resolution) {
@@ -223,7 +211,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   const double resolution = map.options_.resolution_m;
   const double inv_resolution = map.inv_resolution_;
   const bool limited = options.max_range_m > 0.0;
-  if (!isUsable(origin_W, inv_resolution)) {
+  if (!hasVoxelKey(origin_W, inv_resolution)) {
     stats.skipped_nonfinite = cloud_W.size();
     return stats;
   }
@@ -237,7 +225,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   std::size_t finite = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = points[i];
-    if (!isUsable(p, inv_resolution)) continue;
+    if (!hasVoxelKey(p, inv_resolution)) continue;
     ++finite;
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
@@ -288,7 +276,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
     std::uint8_t* taken = nullptr;
     for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = points[i];
-      if (!isUsable(p, inv_resolution)) continue;
+      if (!hasVoxelKey(p, inv_resolution)) continue;
       Eigen::Vector3f end = p;
       const bool beyond = limited && rayLength(origin_W, p) > options.max_range_m;
       if (beyond) {

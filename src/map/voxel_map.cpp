@@ -81,8 +81,7 @@ std::size_t VoxelMap::addLabels(const Eigen::Vector3f& origin_W, const PointClou
   for (std::size_t i = 0; i < cloud_W.points.size(); ++i) {
     const std::uint8_t category = cloud_W.categories[i];
     const Eigen::Vector3f& p = cloud_W.points[i];
-    // Non-finite or beyond the key range (integrateScan skipped it too).
-    if (!(p.cast<double>().cwiseAbs().maxCoeff() * inv_resolution_ < 1073741760.0)) continue;
+    if (!hasVoxelKey(p, inv_resolution_)) continue;  // integrateScan skipped it too
     // The same test integrateScan uses, so exactly its hit points get labels.
     if (max_range_m > 0.0 && rayLength(origin_W, p) > max_range_m) continue;
     const VoxelKey key = keyOf(p.cast<double>());

@@ -18,6 +18,10 @@ struct OctomapExportOptions {
   bool prune = true;
 };
 
+/// True if every observed voxel of `map` has an OctoMap key (+-32768 voxels from the origin), i.e.
+/// exportOctomap will not refuse it for its extent.
+[[nodiscard]] bool fitsOctomapKeys(const map::VoxelMap& map);
+
 /// Writes `map` as an OctoMap ColorOcTree file atomically. Fails if a key is outside OctoMap's
 /// 16-bit key range (+-32768 voxels from the origin).
 [[nodiscard]] Status exportOctomap(const map::VoxelMap& map, const std::filesystem::path& path,

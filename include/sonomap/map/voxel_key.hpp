@@ -40,6 +40,17 @@ struct VoxelKeyHash {
 [[nodiscard]] inline VoxelKey pointToKey(const Eigen::Vector3f& p, double inv_resolution) {
   return pointToKey(Eigen::Vector3d(p.cast<double>()), inv_resolution);
 }
+/// True if `p` is finite and its keys stay inside int32 even at half the voxel size (octant keys),
+/// with slack for the one-voxel margins of a scan's key box. Other points have no voxel key
+/// (converting them would be undefined behaviour): the map skips them like non-finite ones.
+[[nodiscard]] inline bool hasVoxelKey(const Eigen::Vector3f& p, double inv_resolution) {
+  constexpr double kMaxKey = 1073741760.0;  // 2^30 - 64
+  const auto ok = [&](float c) {
+    return std::abs(static_cast<double>(c) * inv_resolution) < kMaxKey;
+  };
+  return ok(p.x()) && ok(p.y()) && ok(p.z());  // false for NaN and inf
+}
+
 /// Center coordinate of key `k` (metres).
 [[nodiscard]] inline double keyToCoord(std::int32_t k, double resolution) {
   return (static_cast<double>(k) + 0.5) * resolution;
