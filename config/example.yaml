@@ -22,11 +22,22 @@ perception:
   model: ""            # name (sonomap models list) or .onnx/.json path; "": for 4:3 images
                        # mosaic_r3_384x512_scores if installed, else mosaic_r3_scores
   cnn_threads: 1       # OpenCV DNN threads
-  image_width_px: 320  # image rebuilt from the cloud (paper eq. 1), segmented and refined
+  label_source: color  # color: the sensor's registered color image (RGB-D frames);
+                       # projection: the image rebuilt from the cloud (paper eq. 1); clouds
+                       # without an image always use projection (docs/perception.md)
+  image_width_px: 320  # size the labels (and the CRF) work at
   image_height_px: 240
-  crf: true            # dense CRF after the CNN
+  crf: false           # dense CRF after the CNN (off: no measurable gain on real frames,
+                       # docs/crf.md)
   crf_mode: rgb        # rgb (Kraehenbuehl & Koltun) or lab (Bell et al. 2015)
   crf_iterations: 5
+  crf_gaussian_weight: 3     # smoothness kernel Potts weight (densecrf default)
+  crf_bilateral_weight: 10   # appearance kernel Potts weight
+  crf_bilateral_sxy_px: 80   # appearance kernel position std dev, pixels
+  crf_bilateral_srgb: 13     # appearance kernel color std dev
+  crf_position_weight: 0     # 3-D position kernel (point behind each pixel); 0: off
+  crf_position_sxy_px: 20
+  crf_position_sxyz_m: 0.1
 
 realtime:
   enabled: false       # true: geometry every frame, segmentation of keyframes in a worker

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "command.hpp"
+#include "map_config_flags.hpp"
 #include "map_run.hpp"
 #include "progress.hpp"
 #include "sonomap/core/atomic_file.hpp"
@@ -24,43 +25,11 @@ using pipeline::MapConfig;
 struct MapArgs {
   std::string dataset;
   std::string output_dir;
-  std::string config_path;
   bool resume = false;
   bool fresh = false;
   bool print_config = false;
-  // Flags that override the config, applied only when given on the command line.
-  std::vector<std::function<void(MapConfig&)>> overrides;
+  ConfigFlags config;
 };
-
-// Adds `--name` bound to MapConfig's section.field: shown with the built-in default, applied
-// over the config file only when given.
-template <typename Section, typename T>
-void option(CLI::App* cmd, MapArgs& args, const std::string& name, const std::string& help,
-            Section MapConfig::*section, T Section::*field) {
-  auto value = std::make_shared<T>(MapConfig{}.*section.*field);
-  CLI::Option* opt = cmd->add_option(name, *value, help)->capture_default_str();
-  if constexpr (requires { value->push_back(value->front()); }) opt->delimiter(',');
-  args.overrides.push_back([opt, value, section, field](MapConfig& c) {
-    if (opt->count() > 0) c.*section.*field = *value;
-  });
-}
-// A flag that sets a boolean config field to `to` when given.
-template <typename Section>
-void flag(CLI::App* cmd, MapArgs& args, const std::string& name, const std::string& help,
-          bool Section::*field, Section MapConfig::*section, bool to) {
-  CLI::Option* opt = cmd->add_flag(name, help);
-  args.overrides.push_back([opt, section, field, to](MapConfig& c) {
-    if (opt->count() > 0) c.*section.*field = to;
-  });
-}
-
-MapConfig effectiveConfig(const MapArgs& args, const MapConfig& base) {
-  MapConfig config = base;
-  if (!args.config_path.empty()) config = orFail(pipeline::loadMapConfig(args.config_path));
-  for (const auto& apply : args.overrides) apply(config);
-  if (Status s = config.validate(); !s) fail(s.error());
-  return config;
-}
 
 pipeline::MapGuard guardOf(const MapConfig& config) {
   pipeline::MapGuard guard;
@@ -86,7 +55,7 @@ void runMap(const MapArgs& args) {
   if (checkpoint)
     base = orFail(pipeline::parseMapConfig(checkpoint->first.config_yaml,
                                            (dir / pipeline::kCheckpointFile).string()));
-  const MapConfig config = effectiveConfig(args, base);
+  const MapConfig config = effectiveConfig(args.config, base);
   const std::string config_yaml = pipeline::mapConfigToYaml(config);
   if (args.print_config) {
     std::printf("%s", config_yaml.c_str());
@@ -339,85 +308,12 @@ void registerMapCommands(CLI::App& app) {
                   "Dataset folder (7-Scenes or TUM RGB-D layout) or synthetic:office[:N]")
       ->required();
   cmd->add_option("-o,--output", args->output_dir, "Output folder (created if needed)")->required();
-  cmd->add_option("--config", args->config_path,
-                  "YAML config (config/example.yaml lists every key); flags override it")
-      ->check(CLI::ExistingFile);
   cmd->add_flag("--resume", args->resume,
                 "Continue an interrupted run from the checkpoint in the output folder");
   cmd->add_flag("--fresh", args->fresh, "Start over even if the output folder holds a checkpoint");
   cmd->add_flag("--print-config", args->print_config,
                 "Print the effective config as YAML and exit");
-  MapArgs& a = *args;
-  option(cmd, a, "--frames", "Frames A:B (A inclusive, B exclusive; either may be empty)",
-         &MapConfig::input, &MapConfig::Input::frames);
-  option(cmd, a, "--stride", "Keep every K-th pixel in x and y", &MapConfig::input,
-         &MapConfig::Input::stride_px);
-  option(cmd, a, "--min-depth", "Drop depth below this (m)", &MapConfig::input,
-         &MapConfig::Input::min_depth_m);
-  option(cmd, a, "--max-depth", "Drop depth above this (m)", &MapConfig::input,
-         &MapConfig::Input::max_depth_m);
-  option(cmd, a, "--resolution", "Voxel size (m)", &MapConfig::map, &MapConfig::Map::resolution_m);
-  option(cmd, a, "--max-range", "Rays longer than this only clear space (m; <= 0: off)",
-         &MapConfig::map, &MapConfig::Map::max_range_m);
-  option(cmd, a, "--threads", "Ray-casting threads", &MapConfig::map, &MapConfig::Map::threads);
-  flag(cmd, a, "--exact-rays",
-       "Cast every point's free-space ray (OctoMap's result voxel for voxel; slower than the "
-       "default, one ray per octant of each endpoint voxel)",
-       &MapConfig::Map::exact_rays, &MapConfig::map, true);
-  option(cmd, a, "--max-memory", "Stop with an error when the map exceeds this (MiB; 0: off)",
-         &MapConfig::map, &MapConfig::Map::max_memory_mib);
-  option(cmd, a, "--model",
-         "Segmentation model name or file (default: mosaic_r3_384x512_scores for 4:3 images if "
-         "installed, else mosaic_r3_scores; see `sonomap models list`)",
-         &MapConfig::perception, &MapConfig::Perception::model);
-  flag(cmd, a, "--no-labels", "Map geometry and color only (no segmentation)",
-       &MapConfig::Perception::enabled, &MapConfig::perception, false);
-  flag(cmd, a, "--no-crf", "Skip the dense CRF after the CNN", &MapConfig::Perception::crf,
-       &MapConfig::perception, false);
-  {
-    auto mode = std::make_shared<std::string>("rgb");
-    CLI::Option* opt =
-        cmd->add_option("--crf-mode", *mode,
-                        "CRF pairwise term: rgb (Kraehenbuehl & Koltun) or lab (CIELAB, Bell et "
-                        "al. 2015)")
-            ->check(CLI::IsMember({"rgb", "lab"}))
-            ->capture_default_str();
-    auto lab = std::make_shared<bool>(false);
-    cmd->add_flag("--lab", *lab, "Same as --crf-mode lab");
-    args->overrides.push_back([opt, lab, mode](MapConfig& c) {
-      if (opt->count() > 0) c.perception.crf_mode = *pipeline::parseCrfMode(*mode);
-      if (*lab) c.perception.crf_mode = pipeline::CrfMode::kLab;
-    });
-  }
-  option(cmd, a, "--cnn-threads", "OpenCV DNN threads", &MapConfig::perception,
-         &MapConfig::Perception::cnn_threads);
-  option(cmd, a, "--image-width", "Width of the image rebuilt from the cloud for segmentation",
-         &MapConfig::perception, &MapConfig::Perception::image_width_px);
-  option(cmd, a, "--image-height", "Height of that image", &MapConfig::perception,
-         &MapConfig::Perception::image_height_px);
-  flag(cmd, a, "--realtime",
-       "Real-time mode: geometry of every frame at the sensor rate, keyframes segmented in a "
-       "worker",
-       &MapConfig::Realtime::enabled, &MapConfig::realtime, true);
-  option(cmd, a, "--rate", "Real-time: sensor frame rate (Hz; 0: as fast as possible)",
-         &MapConfig::realtime, &MapConfig::Realtime::sensor_rate_hz);
-  option(cmd, a, "--keyframe-interval", "Real-time: a keyframe at least every N frames",
-         &MapConfig::realtime, &MapConfig::Realtime::keyframe_interval);
-  {
-    auto mesh = std::make_shared<std::string>("glb");
-    CLI::Option* opt = cmd->add_option("--mesh", *mesh, "Surface mesh format")
-                           ->check(CLI::IsMember({"none", "glb", "gltf", "obj"}))
-                           ->capture_default_str();
-    args->overrides.push_back([opt, mesh](MapConfig& c) {
-      if (opt->count() > 0) c.output.mesh = *pipeline::parseMeshFormat(*mesh);
-    });
-  }
-  option(cmd, a, "--render-frames", "Write figures (image, CNN, CRF) for these frame indices",
-         &MapConfig::output, &MapConfig::Output::render_frames);
-  flag(cmd, a, "--no-renders", "Skip the map renders (PNG)", &MapConfig::Output::render_map,
-       &MapConfig::output, false);
-  option(cmd, a, "--checkpoint-every", "Write a checkpoint every N frames (0: never)",
-         &MapConfig::checkpoint, &MapConfig::Checkpoint::every_frames);
+  addMapConfigOptions(cmd, args->config);
   cmd->callback([args] { runMap(*args); });
 
   auto path = std::make_shared<std::string>();

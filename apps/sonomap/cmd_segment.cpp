@@ -49,12 +49,14 @@ double msSince(Clock::time_point start) {
 
 void runSegment(const SegmentArgs& args) {
   if (args.threads < 1) fail(makeError("--threads {}: must be at least 1", args.threads));
+  // The input first: a missing or broken image is reported as such whether or not a model is
+  // installed.
+  const Image<Rgb8> image = orFail(perception::readColorImage(args.image));
   std::vector<fs::path> dirs(args.model_dirs.begin(), args.model_dirs.end());
   dirs.push_back(userModelsDir());
   const perception::ModelInfo info = orFail(perception::resolveModel(args.model, dirs));
   const perception::LabelMapping mapping =
       orFail(perception::loadLabelMappingFor(info.manifest.label_set, info.manifest.num_classes));
-  const Image<Rgb8> image = orFail(perception::readColorImage(args.image));
 
   perception::OnnxSegmenterOptions seg_options;
   seg_options.num_threads = args.threads;

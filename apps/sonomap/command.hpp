@@ -49,5 +49,6 @@ void registerAcousticsBench(CLI::App& bench);   // bench acoustics
 void registerPipelineBench(CLI::App& bench);    // bench pipeline
 void registerRenderCommands(CLI::App& app);     // render, render-frames
 void registerViewCommand(CLI::App& app);        // view
+void registerEvalCommands(CLI::App& app);       // eval labels
 
 }  // namespace sonomap::app

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   sonomap::app::registerPipelineBench(bench);
   sonomap::app::registerRenderCommands(app);
   sonomap::app::registerViewCommand(app);
+  sonomap::app::registerEvalCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

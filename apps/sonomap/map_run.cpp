@@ -13,6 +13,7 @@
 #include "sonomap/map/map_file.hpp"
 #include "sonomap/perception/label_mapping.hpp"
 #include "sonomap/perception/model_manifest.hpp"
+#include "sonomap/perception/rgbd_segmentation.hpp"
 #include "sonomap/render/annotate.hpp"
 #include "sonomap/render/camera.hpp"
 #include "sonomap/render/figures.hpp"
@@ -71,6 +72,14 @@ Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
   o.projection.height_px = config.image_height_px;
   o.use_crf = config.crf;
   o.crf.crf.iterations = config.crf_iterations;
+  o.crf.crf.gaussian_compat = static_cast<float>(config.crf_gaussian_weight);
+  o.crf.crf.bilateral_compat = static_cast<float>(config.crf_bilateral_weight);
+  o.crf.crf.bilateral_sxy_px = static_cast<float>(config.crf_bilateral_sxy_px);
+  o.crf.crf.bilateral_srgb = static_cast<float>(config.crf_bilateral_srgb);
+  o.crf.crf.position_weight = static_cast<float>(config.crf_position_weight);
+  o.crf.crf.position_sxy_px = static_cast<float>(config.crf_position_sxy_px);
+  o.crf.crf.position_sxyz_m = static_cast<float>(config.crf_position_sxyz_m);
+  labeling->label_source_ = config.label_source;
   o.crf.crf.pairwise = config.crf_mode == pipeline::CrfMode::kLab
                            ? perception::CrfPairwise::kLabBell
                            : perception::CrfPairwise::kRgbBilateral;
@@ -85,8 +94,19 @@ std::string PerceptionLabeling::description() const {
               ? "dense CRF (CIELAB, Bell et al.)"
               : "dense CRF (RGB)";
   }
-  return fmt::format("{} on {}x{} images rebuilt from the cloud, {}", model_name_,
-                     options_.projection.width_px, options_.projection.height_px, crf);
+  if (options_.use_crf && options_.crf.crf.position_weight > 0.0f) crf += " + 3-D position kernel";
+  const char* image = label_source_ == pipeline::LabelSource::kColor
+                          ? "the sensor's color images (projection for clouds), at"
+                          : "images rebuilt from the cloud,";
+  return fmt::format("{} on {} {}x{}, {}", model_name_, image, options_.projection.width_px,
+                     options_.projection.height_px, crf);
+}
+
+Expected<Image<std::uint8_t>> PerceptionLabeling::networkLabels(const Image<Rgb8>& image) {
+  std::lock_guard lock(mutex_);
+  auto seg = perception::segmentCategories(*segmenter_, image, mapping_, options_.categories);
+  if (!seg) return seg.error();
+  return std::move(seg->labels);
 }
 
 perception::PerceptionTimes PerceptionLabeling::totals() const {
@@ -107,7 +127,14 @@ Status PerceptionLabeling::label(const Frame& frame, PointCloud& cloud_S, bool f
   std::unique_lock lock(mutex_);  // one network; the totals
   perception::CloudSegmentationOptions options = options_;
   options.keep_before_crf = figure;
-  auto result = perception::segmentCloud(cloud_S, frame.intrinsics, *segmenter_, mapping_, options);
+  // Organized frames (color image + pixel index) are labelled from the camera image itself
+  // unless the projection path is asked for; unorganized clouds always go through eq. (1).
+  const bool organized = !frame.color.empty() && cloud_S.pixel_index.size() == cloud_S.size();
+  auto result =
+      label_source_ == pipeline::LabelSource::kColor && organized
+          ? perception::segmentColorImage(cloud_S, frame.color, frame.depth_m, frame.intrinsics,
+                                          *segmenter_, mapping_, options)
+          : perception::segmentCloud(cloud_S, frame.intrinsics, *segmenter_, mapping_, options);
   if (!result) return makeError("frame {}: {}", frame.index, result.error().message);
   const auto& t = result->times;
   totals_.projection_ms += t.projection_ms;

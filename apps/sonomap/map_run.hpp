@@ -36,6 +36,10 @@ class PerceptionLabeling {
   [[nodiscard]] pipeline::CloudLabeler labeler(std::set<std::size_t> render_frames = {},
                                                std::filesystem::path frames_dir = {});
 
+  /// The network's own labels for `image` at its resolution (CNN and categories, no CRF): what
+  /// `sonomap segment` gives, the ceiling the 3-D labels are compared with.
+  [[nodiscard]] Expected<Image<std::uint8_t>> networkLabels(const Image<Rgb8>& image);
+
   [[nodiscard]] std::string description() const;
   [[nodiscard]] perception::PerceptionTimes totals() const;
   [[nodiscard]] std::size_t frames() const;
@@ -50,6 +54,7 @@ class PerceptionLabeling {
   perception::LabelMapping mapping_;
   perception::CloudSegmentationOptions options_;
   std::string model_name_;
+  pipeline::LabelSource label_source_ = pipeline::LabelSource::kColor;
   mutable std::mutex mutex_;
   perception::PerceptionTimes totals_;
   std::size_t frames_ = 0;

@@ -120,6 +120,83 @@ Expected<PinholeIntrinsics> parseIntrinsicsText(std::string_view text, const std
   return intrinsics;
 }
 
+Expected<PinholeIntrinsics> readCameraMatrixFile(const std::filesystem::path& path) {
+  auto bytes = readFileBytes(path);
+  if (!bytes) return bytes.error();
+  const std::string_view text(reinterpret_cast<const char*>(bytes->data()), bytes->size());
+  return parseCameraMatrixText(text, path.string());
+}
+
+Expected<PinholeIntrinsics> parseCameraMatrixText(std::string_view text,
+                                                  const std::string& source) {
+  auto K = parseMatrixText(text, source, 3, 3);
+  if (!K) return K.error();
+  const Eigen::MatrixXd& k = *K;
+  if (std::abs(k(0, 1)) > 1e-9 || std::abs(k(1, 0)) > 1e-9 || std::abs(k(2, 0)) > 1e-9 ||
+      std::abs(k(2, 1)) > 1e-9 || std::abs(k(2, 2) - 1.0) > 1e-9) {
+    return makeError("{}: not a pinhole camera matrix (expected 'fx 0 cx / 0 fy cy / 0 0 1')",
+                     source);
+  }
+  // The size comes later, from the images; the rest is checked now, as validate() would.
+  const PinholeIntrinsics intrinsics{0, 0, k(0, 0), k(1, 1), k(0, 2), k(1, 2)};
+  if (!(intrinsics.fx_px > 0.0) || !(intrinsics.fy_px > 0.0)) {
+    return makeError("{}: focal lengths must be finite and positive (fx={}, fy={}, cx={}, cy={})",
+                     source, intrinsics.fx_px, intrinsics.fy_px, intrinsics.cx_px,
+                     intrinsics.cy_px);
+  }
+  return intrinsics;
+}
+
+Expected<PinholeIntrinsics> intrinsicsForImage(const PinholeIntrinsics& K, int width_px,
+                                               int height_px, const std::string& intrinsics_source,
+                                               const std::filesystem::path& image_path) {
+  PinholeIntrinsics sized = K;
+  sized.width_px = width_px;
+  sized.height_px = height_px;
+  if (Status valid = sized.validate(intrinsics_source); !valid) return valid.error();
+  if (!(sized.cx_px >= 0.0 && sized.cx_px < width_px && sized.cy_px >= 0.0 &&
+        sized.cy_px < height_px)) {
+    return makeError(
+        "{}: principal point ({}, {}) is outside the {}x{} image {} (the K is for another image "
+        "size? camera-intrinsics.txt must hold the K for {}x{} images)",
+        intrinsics_source, sized.cx_px, sized.cy_px, width_px, height_px, image_path.string(),
+        width_px, height_px);
+  }
+  return sized;
+}
+
+Expected<PngSize> readPngSize(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return makeError("{}: file not found", path.string());
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return makeError("{}: cannot open for reading", path.string());
+  // Signature (8 bytes), IHDR length (4), "IHDR" (4), width (4, big-endian), height (4).
+  std::uint8_t header[24] = {};
+  in.read(reinterpret_cast<char*>(header), sizeof header);
+  const std::streamsize got = in.gcount();
+  static constexpr std::uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
+  if (got < 8 || !std::equal(header, header + 8, kPngSignature)) {
+    return makeError("{}: not a PNG file", path.string());
+  }
+  if (got < 24 || header[12] != 'I' || header[13] != 'H' || header[14] != 'D' ||
+      header[15] != 'R') {
+    return makeError("{}: PNG header is truncated or corrupt (no IHDR chunk)", path.string());
+  }
+  const auto be32 = [&](int at) {
+    return (std::uint32_t{header[at]} << 24) | (std::uint32_t{header[at + 1]} << 16) |
+           (std::uint32_t{header[at + 2]} << 8) | std::uint32_t{header[at + 3]};
+  };
+  const std::uint32_t width = be32(16);
+  const std::uint32_t height = be32(20);
+  // PNG limits both to 2^31 - 1; 0 is invalid.
+  if (width == 0 || height == 0 || width > 0x7FFFFFFFu || height > 0x7FFFFFFFu) {
+    return makeError("{}: PNG header has an invalid size {}x{}", path.string(), width, height);
+  }
+  return PngSize{static_cast<int>(width), static_cast<int>(height)};
+}
+
 Expected<Image<Rgb8>> readColorImage(const std::filesystem::path& path) {
   auto bytes = readFileBytes(path);
   if (!bytes) return bytes.error();
@@ -169,15 +246,35 @@ Expected<Image<Rgb8>> readColorImage(const std::filesystem::path& path) {
   return image;
 }
 
-Expected<Image<float>> readDepthImage(const std::filesystem::path& path, double metres_per_unit,
-                                      const std::vector<std::uint16_t>& invalid_raw) {
+namespace {
+
+/// Bits per channel of an OpenCV depth code, for messages.
+int bitsOf(int cv_depth) {
+  switch (cv_depth) {
+    case CV_8U:
+    case CV_8S:
+      return 8;
+    case CV_16U:
+    case CV_16S:
+      return 16;
+    case CV_64F:
+      return 64;
+    default:
+      return 32;
+  }
+}
+
+/// Reads and decodes a PNG as stored (cv::IMREAD_UNCHANGED). `kind` ("depth", "label") names it
+/// in messages and `expected` says which PNG is wanted.
+Expected<cv::Mat> readPngUnchanged(const std::filesystem::path& path, const char* kind,
+                                   const char* expected) {
   auto bytes = readFileBytes(path);
   if (!bytes) return bytes.error();
   const std::vector<std::uint8_t>& b = *bytes;
   static constexpr std::uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
   if (b.size() < 8 || !std::equal(b.begin(), b.begin() + 8, kPngSignature)) {
-    return makeError("{}: not a PNG file ({} bytes; depth must be a 16-bit PNG)", path.string(),
-                     b.size());
+    return makeError("{}: not a PNG file ({} bytes; {} must be a {} PNG)", path.string(), b.size(),
+                     kind, expected);
   }
   cv::Mat decoded;
   try {
@@ -185,15 +282,42 @@ Expected<Image<float>> readDepthImage(const std::filesystem::path& path, double 
         cv::Mat(1, static_cast<int>(b.size()), CV_8UC1, const_cast<std::uint8_t*>(b.data())),
         cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
-    return makeError("{}: cannot decode depth PNG ({})", path.string(), e.what());
+    return makeError("{}: cannot decode {} PNG ({})", path.string(), kind, e.what());
   }
   if (decoded.empty()) {
-    return makeError("{}: cannot decode depth PNG ({} bytes; truncated or corrupt)", path.string(),
-                     b.size());
+    return makeError("{}: cannot decode {} PNG ({} bytes; truncated or corrupt)", path.string(),
+                     kind, b.size());
   }
+  return decoded;
+}
+
+}  // namespace
+
+Expected<Image<std::uint8_t>> readLabelImage(const std::filesystem::path& path) {
+  auto decoded = readPngUnchanged(path, "label", "single-channel 8-bit");
+  if (!decoded) return decoded.error();
+  const cv::Mat& m = *decoded;
+  if (m.type() != CV_8UC1) {
+    return makeError(
+        "{}: label PNG must be single-channel 8-bit (category ids), got {} channel(s) of {} bits",
+        path.string(), m.channels(), bitsOf(m.depth()));
+  }
+  Image<std::uint8_t> labels(m.cols, m.rows);
+  for (int y = 0; y < m.rows; ++y) {
+    const std::uint8_t* row = m.ptr<std::uint8_t>(y);
+    std::copy(row, row + m.cols, labels.data() + static_cast<std::size_t>(y) * m.cols);
+  }
+  return labels;
+}
+
+Expected<Image<float>> readDepthImage(const std::filesystem::path& path, double metres_per_unit,
+                                      const std::vector<std::uint16_t>& invalid_raw) {
+  auto png = readPngUnchanged(path, "depth", "16-bit");
+  if (!png) return png.error();
+  const cv::Mat& decoded = *png;
   if (decoded.type() != CV_16UC1) {
     return makeError("{}: depth PNG must be single-channel 16-bit, got {} channel(s) of {} bits",
-                     path.string(), decoded.channels(), decoded.depth() == CV_16U ? 16 : 8);
+                     path.string(), decoded.channels(), bitsOf(decoded.depth()));
   }
   Image<float> depth(decoded.cols, decoded.rows);
   for (int y = 0; y < decoded.rows; ++y) {

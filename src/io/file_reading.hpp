@@ -45,6 +45,30 @@ namespace sonomap::io::detail {
                                                               const std::string& source,
                                                               int width_px, int height_px);
 
+/// Reads a 3x3 camera matrix K without an image size: the result has width_px = height_px = 0
+/// (not valid yet; readers set the size from the images with intrinsicsForImage()). Checks the
+/// pinhole form and that fx, fy are finite and positive and cx, cy finite.
+[[nodiscard]] Expected<PinholeIntrinsics> readCameraMatrixFile(const std::filesystem::path& path);
+
+/// The same on text already in memory; `source` names it in errors.
+[[nodiscard]] Expected<PinholeIntrinsics> parseCameraMatrixText(std::string_view text,
+                                                                const std::string& source);
+
+/// `K` with the size of the image `image_path` (width_px x height_px), validated: validate()
+/// and the principal point inside [0, width) x [0, height). A principal point outside means the
+/// K is for another image size; the error names `intrinsics_source`, the principal point, the
+/// image size and the image file.
+[[nodiscard]] Expected<PinholeIntrinsics> intrinsicsForImage(
+    const PinholeIntrinsics& K, int width_px, int height_px, const std::string& intrinsics_source,
+    const std::filesystem::path& image_path);
+
+/// Width and height of a PNG file from its header (signature + IHDR), without decoding it.
+struct PngSize {
+  int width_px = 0;
+  int height_px = 0;
+};
+[[nodiscard]] Expected<PngSize> readPngSize(const std::filesystem::path& path);
+
 /// Decodes an 8-bit color image (JPEG or PNG, gray or color) into RGB. A JPEG without its
 /// end-of-image marker is reported as truncated (libjpeg would silently return grey rows).
 [[nodiscard]] Expected<Image<Rgb8>> readColorImage(const std::filesystem::path& path);
@@ -54,6 +78,11 @@ namespace sonomap::io::detail {
 [[nodiscard]] Expected<Image<float>> readDepthImage(const std::filesystem::path& path,
                                                     double metres_per_unit,
                                                     const std::vector<std::uint16_t>& invalid_raw);
+
+/// Decodes a single-channel 8-bit PNG of category ids (ground-truth labels). Only the format is
+/// checked here (not a PNG, truncated/corrupt, 16-bit or color are errors naming the file); the
+/// caller checks size and values.
+[[nodiscard]] Expected<Image<std::uint8_t>> readLabelImage(const std::filesystem::path& path);
 
 /// One line of a TUM rgb.txt / depth.txt list.
 struct TumListEntry {

@@ -106,7 +106,8 @@ Expected<std::unique_ptr<SevenScenesSource>> SevenScenesSource::open(
     return makeError("{}: frame number {} appears twice (differently zero-padded names)",
                      folder.string(), *dup);
   }
-  auto intrinsics = detail::readIntrinsicsFile(folder / "camera-intrinsics.txt", 640, 480);
+  // The image size is each frame's own, set in read().
+  auto intrinsics = detail::readCameraMatrixFile(folder / "camera-intrinsics.txt");
   if (!intrinsics) return intrinsics.error();
   source->intrinsics_ = *intrinsics;
   for (const std::size_t number : source->frame_numbers_) {
@@ -155,9 +156,11 @@ Expected<Frame> SevenScenesSource::read(std::size_t position) const {
 
   frame.depth_m = std::move(*depth);
   frame.T_W_S = *pose;
-  frame.intrinsics = intrinsics_;
-  frame.intrinsics.width_px = frame.depth_m.width();
-  frame.intrinsics.height_px = frame.depth_m.height();
+  auto sized =
+      detail::intrinsicsForImage(intrinsics_, frame.depth_m.width(), frame.depth_m.height(),
+                                 (folder_ / "camera-intrinsics.txt").string(), depth_path);
+  if (!sized) return sized.error();
+  frame.intrinsics = *sized;
 
   if (options_.registration == ColorRegistration::kSameIndex) {
     frame.color = std::move(*color);

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "file_reading.hpp"
+#include "sonomap/core/category.hpp"
 
 namespace sonomap::io {
 namespace {
@@ -138,6 +139,33 @@ Expected<std::vector<TumPoseSample>> readGroundTruth(const std::filesystem::path
   return loadText(path, &detail::parseTumGroundTruth);
 }
 
+/// The entry of `sorted` (by time) nearest to `timestamp_s`, or nullptr if none is within
+/// `max_dt_s`.
+const TumListEntry* nearestWithin(const std::vector<TumListEntry>& sorted, double timestamp_s,
+                                  double max_dt_s) {
+  // Nearest timestamp: the first at or after timestamp_s, or the one before it.
+  const auto after =
+      std::lower_bound(sorted.begin(), sorted.end(), timestamp_s,
+                       [](const TumListEntry& e, double t) { return e.timestamp_s < t; });
+  const TumListEntry* best = nullptr;
+  if (after != sorted.end()) best = &*after;
+  if (after != sorted.begin()) {
+    const TumListEntry* before = &*(after - 1);
+    if (best == nullptr || timestamp_s - before->timestamp_s < best->timestamp_s - timestamp_s) {
+      best = before;
+    }
+  }
+  if (best == nullptr || std::abs(best->timestamp_s - timestamp_s) > max_dt_s) return nullptr;
+  return best;
+}
+
+std::vector<TumListEntry> sortedByTime(std::vector<TumListEntry> list) {
+  std::stable_sort(list.begin(), list.end(), [](const TumListEntry& a, const TumListEntry& b) {
+    return a.timestamp_s < b.timestamp_s;
+  });
+  return list;
+}
+
 }  // namespace
 
 bool looksLikeTum(const std::filesystem::path& folder) {
@@ -206,37 +234,36 @@ Expected<std::unique_ptr<TumSource>> TumSource::open(const std::filesystem::path
   source->options_ = options;
   const std::filesystem::path intrinsics_path = folder / "camera-intrinsics.txt";
   if (std::filesystem::exists(intrinsics_path, ec)) {
-    auto K = detail::readIntrinsicsFile(intrinsics_path, 640, 480);
+    // The image size is the frames' own, set in read().
+    auto K = detail::readCameraMatrixFile(intrinsics_path);
     if (!K) return K.error();
     source->intrinsics_ = *K;
+    source->intrinsics_path_ = intrinsics_path;
   } else {
     std::filesystem::path absolute = std::filesystem::absolute(folder, ec);
     std::string name = (ec ? folder : absolute).lexically_normal().string();
     source->intrinsics_ = tumDefaultIntrinsics(name);
   }
 
-  std::vector<TumListEntry> rgb_sorted = *rgb;
-  std::stable_sort(
-      rgb_sorted.begin(), rgb_sorted.end(),
-      [](const TumListEntry& a, const TumListEntry& b) { return a.timestamp_s < b.timestamp_s; });
+  // Ground-truth labels: labels.txt first, else a labels/ folder.
+  std::vector<TumListEntry> labels_sorted;
+  const std::filesystem::path labels_list_path = folder / "labels.txt";
+  if (std::filesystem::is_regular_file(labels_list_path, ec)) {
+    auto labels = readImageList(labels_list_path);
+    if (!labels) return labels.error();
+    labels_sorted = sortedByTime(std::move(*labels));
+    source->labels_list_path_ = labels_list_path;
+  } else if (std::filesystem::is_directory(folder / "labels", ec)) {
+    source->labels_dir_ = folder / "labels";
+  }
+
+  const std::vector<TumListEntry> rgb_sorted = sortedByTime(*rgb);
   source->stats_.depth_images = depth->size();
   for (std::size_t i = 0; i < depth->size(); ++i) {
     const TumListEntry& d = (*depth)[i];
-    // Nearest rgb timestamp: the first at or after d, or the one before it.
-    const auto after =
-        std::lower_bound(rgb_sorted.begin(), rgb_sorted.end(), d.timestamp_s,
-                         [](const TumListEntry& e, double t) { return e.timestamp_s < t; });
-    const TumListEntry* best = nullptr;
-    if (after != rgb_sorted.end()) best = &*after;
-    if (after != rgb_sorted.begin()) {
-      const TumListEntry* before = &*(after - 1);
-      if (best == nullptr ||
-          d.timestamp_s - before->timestamp_s < best->timestamp_s - d.timestamp_s) {
-        best = before;
-      }
-    }
-    if (best == nullptr ||
-        std::abs(best->timestamp_s - d.timestamp_s) > options.max_association_dt_s) {
+    const TumListEntry* best =
+        nearestWithin(rgb_sorted, d.timestamp_s, options.max_association_dt_s);
+    if (best == nullptr) {
       ++source->stats_.skipped_no_color;
       continue;
     }
@@ -245,8 +272,22 @@ Expected<std::unique_ptr<TumSource>> TumSource::open(const std::filesystem::path
       ++source->stats_.skipped_no_pose;
       continue;
     }
-    source->frames_.push_back(
-        {i, d.timestamp_s, best->timestamp_s, folder / d.file, folder / best->file, *pose});
+    Entry entry;
+    entry.depth_line_index = i;
+    entry.depth_timestamp_s = d.timestamp_s;
+    entry.rgb_timestamp_s = best->timestamp_s;
+    entry.depth_path = folder / d.file;
+    entry.rgb_path = folder / best->file;
+    entry.T_W_S = *pose;
+    if (!source->labels_list_path_.empty()) {
+      if (const TumListEntry* label =
+              nearestWithin(labels_sorted, d.timestamp_s, options.max_association_dt_s)) {
+        entry.label_path = folder / label->file;
+      }
+    } else if (!source->labels_dir_.empty()) {
+      entry.label_path = source->labels_dir_ / entry.depth_path.filename();
+    }
+    source->frames_.push_back(std::move(entry));
   }
   source->stats_.frames = source->frames_.size();
   if (source->frames_.empty()) {
@@ -281,14 +322,76 @@ Expected<Frame> TumSource::read(std::size_t position) const {
                      entry.rgb_path.string(), color->width(), color->height(),
                      entry.depth_path.string(), depth->width(), depth->height());
   }
-  if (depth->width() != intrinsics_.width_px || depth->height() != intrinsics_.height_px) {
-    return makeError("{}: image is {}x{} but the camera intrinsics are for {}x{}",
-                     entry.depth_path.string(), depth->width(), depth->height(),
-                     intrinsics_.width_px, intrinsics_.height_px);
+  if (intrinsics_path_.empty()) {
+    if (depth->width() != intrinsics_.width_px || depth->height() != intrinsics_.height_px) {
+      return makeError(
+          "{}: image is {}x{} but {} has no camera-intrinsics.txt and the default TUM intrinsics "
+          "are for {}x{}; add camera-intrinsics.txt (a 3x3 K 'fx 0 cx / 0 fy cy / 0 0 1' for "
+          "{}x{} images) to the folder",
+          entry.depth_path.string(), depth->width(), depth->height(), folder_.string(),
+          intrinsics_.width_px, intrinsics_.height_px, depth->width(), depth->height());
+    }
+  } else {
+    auto K = detail::intrinsicsForImage(intrinsics_, depth->width(), depth->height(),
+                                        intrinsics_path_.string(), entry.depth_path);
+    if (!K) return K.error();
+    frame.intrinsics = *K;
   }
   frame.depth_m = std::move(*depth);
   frame.color = std::move(*color);
   return frame;
+}
+
+bool TumSource::hasLabels() const { return !labels_list_path_.empty() || !labels_dir_.empty(); }
+
+Expected<Image<std::uint8_t>> TumSource::readLabels(std::size_t position) const {
+  if (position >= frames_.size()) {
+    return makeError("{}: frame position {} is out of range (0..{})", folder_.string(), position,
+                     frames_.size() - 1);
+  }
+  const Entry& entry = frames_[position];
+  const std::size_t frame_index = entry.depth_line_index;
+  if (!hasLabels()) {
+    return makeError("{}: no ground-truth labels (neither labels.txt nor a labels/ folder)",
+                     folder_.string());
+  }
+  if (entry.label_path.empty()) {
+    return makeError("{}: no label image within {} s of frame {} (depth image {} at {:.6f} s)",
+                     labels_list_path_.string(), options_.max_association_dt_s, frame_index,
+                     entry.depth_path.string(), entry.depth_timestamp_s);
+  }
+  const std::string label_file = entry.label_path.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(entry.label_path, ec)) {
+    return makeError("{}: file not found (the label image of frame {}, depth image {})", label_file,
+                     frame_index, entry.depth_path.string());
+  }
+  auto labels = detail::readLabelImage(entry.label_path);
+  if (!labels) {
+    return makeError("{} (the label image of frame {})", labels.error().message, frame_index);
+  }
+  auto depth_size = detail::readPngSize(entry.depth_path);
+  if (!depth_size) {
+    return makeError("{} (the depth image of frame {})", depth_size.error().message, frame_index);
+  }
+  if (labels->width() != depth_size->width_px || labels->height() != depth_size->height_px) {
+    return makeError("{}: label image is {}x{} but the depth image {} of frame {} is {}x{}",
+                     label_file, labels->width(), labels->height(), entry.depth_path.string(),
+                     frame_index, depth_size->width_px, depth_size->height_px);
+  }
+  for (int y = 0; y < labels->height(); ++y) {
+    for (int x = 0; x < labels->width(); ++x) {
+      const std::uint8_t value = (*labels)(x, y);
+      if (value >= kNumCategories && value != kUnknownLabel) {
+        return makeError(
+            "{}: pixel ({}, {}) has label {}, not a category id (0..{}, or {} for unknown) (the "
+            "label image of frame {})",
+            label_file, x, y, static_cast<int>(value), kNumCategories - 1,
+            static_cast<int>(kUnknownLabel), frame_index);
+      }
+    }
+  }
+  return labels;
 }
 
 std::string TumSource::description() const {

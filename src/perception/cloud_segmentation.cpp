@@ -2,6 +2,8 @@
 
 #include <chrono>
 
+#include "sonomap/perception/rgbd_segmentation.hpp"
+
 namespace sonomap::perception {
 
 namespace {
@@ -34,8 +36,13 @@ Expected<CloudSegmentation> segmentCloud(PointCloud& cloud_S, const PinholeIntri
   if (options.keep_before_crf && options.use_crf) out.before_crf = out.segmentation;
   if (options.use_crf) {
     start = Clock::now();
-    auto refined =
-        refineWithDenseCrf(out.image.color, out.segmentation, options.crf, &out.image.state);
+    // The position kernel sees only pixels with a real point (filled pixels have none).
+    std::vector<float> positions;
+    if (options.crf.crf.position_weight > 0.0f) {
+      positions = pixelPositions(out.image.depth_m, out.image.intrinsics);
+    }
+    auto refined = refineWithDenseCrf(out.image.color, out.segmentation, options.crf,
+                                      &out.image.state, positions);
     if (!refined) return refined.error();
     out.segmentation = std::move(refined).value();
     out.times.crf_ms = msSince(start);

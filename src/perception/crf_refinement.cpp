@@ -11,7 +11,8 @@ namespace sonomap::perception {
 Expected<CategorySegmentation> refineWithDenseCrf(const Image<Rgb8>& image,
                                                   const CategorySegmentation& segmentation,
                                                   const CrfRefinementOptions& options,
-                                                  const Image<std::uint8_t>* pixel_state) {
+                                                  const Image<std::uint8_t>* pixel_state,
+                                                  std::span<const float> positions_m) {
   const int w = segmentation.width_px;
   const int h = segmentation.height_px;
   if (image.width() != w || image.height() != h) {
@@ -46,7 +47,7 @@ Expected<CategorySegmentation> refineWithDenseCrf(const Image<Rgb8>& image,
       unary[k * plane + i] = -std::log(std::max(p, floor_p));
     }
   }
-  auto crf = runDenseCrf(image, unary, num_labels, options.crf);
+  auto crf = runDenseCrf(image, unary, num_labels, options.crf, positions_m);
   if (!crf) return crf.error();
 
   CategorySegmentation out;

@@ -305,6 +305,13 @@ Status validateOptions(const DenseCrfOptions& o) {
                        o.lab_weight);
     }
   }
+  if (!nonNegativeFinite(o.position_weight) || !positiveFinite(o.position_sxy_px) ||
+      !positiveFinite(o.position_sxyz_m)) {
+    return makeError(
+        "dense CRF: position kernel needs a finite weight >= 0 and finite std devs > 0 (weight "
+        "{}, sxy {} px, sxyz {} m)",
+        o.position_weight, o.position_sxy_px, o.position_sxyz_m);
+  }
   return {};
 }
 
@@ -370,8 +377,13 @@ std::vector<int> DenseCrf::latticeVertexCounts() const {
 }
 
 Expected<DenseCrf> DenseCrf::build(const Image<Rgb8>& image, int num_labels,
-                                   const DenseCrfOptions& options) {
+                                   const DenseCrfOptions& options,
+                                   std::span<const float> positions_m) {
   if (image.empty()) return makeError("dense CRF: the image is empty");
+  if (!positions_m.empty() && positions_m.size() != image.size() * 3) {
+    return makeError("dense CRF: {} position values for a {}x{} image, expected {}",
+                     positions_m.size(), image.width(), image.height(), image.size() * 3);
+  }
   if (image.size() > kMaxPixels) {
     return makeError("dense CRF: {}x{} image is larger than the {} pixels supported", image.width(),
                      image.height(), kMaxPixels);
@@ -448,6 +460,28 @@ Expected<DenseCrf> DenseCrf::build(const Image<Rgb8>& image, int num_labels,
       }
     }
     if (Status s = add(features, 5, options.lab_weight); !s) return s.error();
+  }
+  if (options.position_weight > 0.0f && !positions_m.empty()) {
+    // Pixels without a point sit on a plane far behind every real point (z = 1 km): they
+    // exchange labels with each other by pixel position only, never with real surfaces.
+    constexpr float kNoPointZ_m = 1000.0f;
+    RecycledVector<float> features(n * 5);
+    const float inv_xy = 1.0f / options.position_sxy_px;
+    const float inv_m = 1.0f / options.position_sxyz_m;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * w + x;
+        const float* p = positions_m.data() + i * 3;
+        const bool valid = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
+        float* f = features.data() + i * 5;
+        f[0] = x * inv_xy;
+        f[1] = y * inv_xy;
+        f[2] = valid ? p[0] * inv_m : 0.0f;
+        f[3] = valid ? p[1] * inv_m : 0.0f;
+        f[4] = (valid ? p[2] : kNoPointZ_m) * inv_m;
+      }
+    }
+    if (Status s = add(features, 5, options.position_weight); !s) return s.error();
   }
   return DenseCrf(std::move(impl));
 }
@@ -534,8 +568,9 @@ Expected<CrfResult> DenseCrf::infer(std::span<const float> unary) const {
 }
 
 Expected<CrfResult> runDenseCrf(const Image<Rgb8>& image, std::span<const float> unary,
-                                int num_labels, const DenseCrfOptions& options) {
-  Expected<DenseCrf> crf = DenseCrf::build(image, num_labels, options);
+                                int num_labels, const DenseCrfOptions& options,
+                                std::span<const float> positions_m) {
+  Expected<DenseCrf> crf = DenseCrf::build(image, num_labels, options, positions_m);
   if (!crf) return crf.error();
   return crf->infer(unary);
 }

@@ -65,7 +65,90 @@ int fillHoles(Image<Rgb8>& color, Image<std::uint8_t>& state, const HoleFillOpti
     }
     total += static_cast<int>(fills.size());
   }
+  if (options.fill_remaining && !holes.empty()) total += fillRemainingHoles(color, state);
   return total;
+}
+
+int fillRemainingHoles(Image<Rgb8>& color, Image<std::uint8_t>& state) {
+  assert(color.width() == state.width() && color.height() == state.height());
+  const auto empty = static_cast<std::uint8_t>(PixelState::kEmpty);
+  // Level 0: colour sums and weights of the valid pixels; each coarser level sums 2x2 cells.
+  struct Level {
+    int w = 0, h = 0;
+    std::vector<float> r, g, b, weight;
+  };
+  std::vector<Level> levels;
+  levels.reserve(34);  // at most ceil(log2(2^31)) + 2 levels: references stay valid
+  levels.emplace_back();
+  Level& base = levels[0];
+  base.w = color.width();
+  base.h = color.height();
+  const std::size_t n = color.size();
+  base.r.assign(n, 0.0f);
+  base.g.assign(n, 0.0f);
+  base.b.assign(n, 0.0f);
+  base.weight.assign(n, 0.0f);
+  bool any_valid = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (state[i] == empty) continue;
+    base.r[i] = color[i].r;
+    base.g[i] = color[i].g;
+    base.b[i] = color[i].b;
+    base.weight[i] = 1.0f;
+    any_valid = true;
+  }
+  if (!any_valid) return 0;
+  while (levels.back().w > 1 || levels.back().h > 1) {
+    const Level& fine = levels.back();
+    Level coarse;
+    coarse.w = (fine.w + 1) / 2;
+    coarse.h = (fine.h + 1) / 2;
+    const std::size_t m = static_cast<std::size_t>(coarse.w) * coarse.h;
+    coarse.r.assign(m, 0.0f);
+    coarse.g.assign(m, 0.0f);
+    coarse.b.assign(m, 0.0f);
+    coarse.weight.assign(m, 0.0f);
+    for (int y = 0; y < fine.h; ++y) {
+      for (int x = 0; x < fine.w; ++x) {
+        const std::size_t f = static_cast<std::size_t>(y) * fine.w + x;
+        const std::size_t c = static_cast<std::size_t>(y / 2) * coarse.w + x / 2;
+        coarse.r[c] += fine.r[f];
+        coarse.g[c] += fine.g[f];
+        coarse.b[c] += fine.b[f];
+        coarse.weight[c] += fine.weight[f];
+      }
+    }
+    levels.push_back(std::move(coarse));
+  }
+  // Pull: an empty cell takes its parent's mean, from the coarsest level down, so every hole
+  // gets the colour of the nearest scale that has data.
+  for (std::size_t l = levels.size() - 1; l-- > 0;) {
+    Level& fine = levels[l];
+    const Level& coarse = levels[l + 1];
+    for (int y = 0; y < fine.h; ++y) {
+      for (int x = 0; x < fine.w; ++x) {
+        const std::size_t f = static_cast<std::size_t>(y) * fine.w + x;
+        if (fine.weight[f] > 0.0f) continue;
+        const std::size_t c = static_cast<std::size_t>(y / 2) * coarse.w + x / 2;
+        const float inv = 1.0f / coarse.weight[c];
+        fine.r[f] = coarse.r[c] * inv;
+        fine.g[f] = coarse.g[c] * inv;
+        fine.b[f] = coarse.b[c] * inv;
+        fine.weight[f] = 1.0f;
+      }
+    }
+  }
+  int filled = 0;
+  const auto to8 = [](float v) {
+    return static_cast<std::uint8_t>(std::clamp(v + 0.5f, 0.0f, 255.0f));
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    if (state[i] != empty) continue;
+    color[i] = Rgb8{to8(base.r[i]), to8(base.g[i]), to8(base.b[i])};
+    state[i] = static_cast<std::uint8_t>(PixelState::kFilled);
+    ++filled;
+  }
+  return filled;
 }
 
 }  // namespace sonomap::perception

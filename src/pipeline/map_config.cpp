@@ -146,6 +146,16 @@ Expected<CrfMode> parseCrfMode(std::string_view text) {
   return makeError("CRF mode '{}' is not one of: rgb, lab", text);
 }
 
+std::string_view toString(LabelSource source) {
+  return source == LabelSource::kProjection ? "projection" : "color";
+}
+
+Expected<LabelSource> parseLabelSource(std::string_view text) {
+  if (text == "color") return LabelSource::kColor;
+  if (text == "projection") return LabelSource::kProjection;
+  return makeError("label source '{}' is not one of: color, projection", text);
+}
+
 Expected<MeshFormat> parseMeshFormat(std::string_view text) {
   for (const MeshFormat f :
        {MeshFormat::kNone, MeshFormat::kGlb, MeshFormat::kGltf, MeshFormat::kObj}) {
@@ -180,6 +190,22 @@ Status MapConfig::validate() const {
                  perception.image_height_px),
            check(perception.crf_iterations >= 0 && perception.crf_iterations <= 100,
                  "perception.crf_iterations", "in [0, 100]", perception.crf_iterations),
+           check(perception.crf_gaussian_weight >= 0.0 && perception.crf_gaussian_weight <= 1e3,
+                 "perception.crf_gaussian_weight", "in [0, 1000]", perception.crf_gaussian_weight),
+           check(perception.crf_bilateral_weight >= 0.0 && perception.crf_bilateral_weight <= 1e3,
+                 "perception.crf_bilateral_weight", "in [0, 1000]",
+                 perception.crf_bilateral_weight),
+           check(perception.crf_bilateral_sxy_px > 0.0 && perception.crf_bilateral_sxy_px <= 1e4,
+                 "perception.crf_bilateral_sxy_px", "in (0, 10000]",
+                 perception.crf_bilateral_sxy_px),
+           check(perception.crf_bilateral_srgb > 0.0 && perception.crf_bilateral_srgb <= 1e3,
+                 "perception.crf_bilateral_srgb", "in (0, 1000]", perception.crf_bilateral_srgb),
+           check(perception.crf_position_weight >= 0.0 && perception.crf_position_weight <= 1e3,
+                 "perception.crf_position_weight", "in [0, 1000]", perception.crf_position_weight),
+           check(perception.crf_position_sxy_px > 0.0 && perception.crf_position_sxy_px <= 1e4,
+                 "perception.crf_position_sxy_px", "in (0, 10000]", perception.crf_position_sxy_px),
+           check(perception.crf_position_sxyz_m > 0.0 && perception.crf_position_sxyz_m <= 100.0,
+                 "perception.crf_position_sxyz_m", "in (0, 100] m", perception.crf_position_sxyz_m),
            check(realtime.sensor_rate_hz >= 0.0 && realtime.sensor_rate_hz <= 1000.0,
                  "realtime.sensor_rate_hz (--rate)", "in [0, 1000] (0: as fast as possible)",
                  realtime.sensor_rate_hz),
@@ -262,11 +288,19 @@ Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string
        {{"enabled", boolean(c.perception.enabled)},
         {"model", text(c.perception.model)},
         {"cnn_threads", integer(c.perception.cnn_threads)},
+        {"label_source", choice(c.perception.label_source, &parseLabelSource)},
         {"image_width_px", integer(c.perception.image_width_px)},
         {"image_height_px", integer(c.perception.image_height_px)},
         {"crf", boolean(c.perception.crf)},
         {"crf_mode", choice(c.perception.crf_mode, &parseCrfMode)},
-        {"crf_iterations", integer(c.perception.crf_iterations)}}},
+        {"crf_iterations", integer(c.perception.crf_iterations)},
+        {"crf_gaussian_weight", number(c.perception.crf_gaussian_weight)},
+        {"crf_bilateral_weight", number(c.perception.crf_bilateral_weight)},
+        {"crf_bilateral_sxy_px", number(c.perception.crf_bilateral_sxy_px)},
+        {"crf_bilateral_srgb", number(c.perception.crf_bilateral_srgb)},
+        {"crf_position_weight", number(c.perception.crf_position_weight)},
+        {"crf_position_sxy_px", number(c.perception.crf_position_sxy_px)},
+        {"crf_position_sxyz_m", number(c.perception.crf_position_sxyz_m)}}},
       {"realtime",
        {{"enabled", boolean(c.realtime.enabled)},
         {"sensor_rate_hz", number(c.realtime.sensor_rate_hz)},
@@ -340,11 +374,20 @@ std::string mapConfigToYaml(const MapConfig& c) {
   out << YAML::Key << "enabled" << YAML::Value << c.perception.enabled;
   out << YAML::Key << "model" << YAML::Value << YAML::DoubleQuoted << c.perception.model;
   out << YAML::Key << "cnn_threads" << YAML::Value << c.perception.cnn_threads;
+  out << YAML::Key << "label_source" << YAML::Value
+      << std::string(toString(c.perception.label_source));
   out << YAML::Key << "image_width_px" << YAML::Value << c.perception.image_width_px;
   out << YAML::Key << "image_height_px" << YAML::Value << c.perception.image_height_px;
   out << YAML::Key << "crf" << YAML::Value << c.perception.crf;
   out << YAML::Key << "crf_mode" << YAML::Value << std::string(toString(c.perception.crf_mode));
   out << YAML::Key << "crf_iterations" << YAML::Value << c.perception.crf_iterations;
+  out << YAML::Key << "crf_gaussian_weight" << YAML::Value << c.perception.crf_gaussian_weight;
+  out << YAML::Key << "crf_bilateral_weight" << YAML::Value << c.perception.crf_bilateral_weight;
+  out << YAML::Key << "crf_bilateral_sxy_px" << YAML::Value << c.perception.crf_bilateral_sxy_px;
+  out << YAML::Key << "crf_bilateral_srgb" << YAML::Value << c.perception.crf_bilateral_srgb;
+  out << YAML::Key << "crf_position_weight" << YAML::Value << c.perception.crf_position_weight;
+  out << YAML::Key << "crf_position_sxy_px" << YAML::Value << c.perception.crf_position_sxy_px;
+  out << YAML::Key << "crf_position_sxyz_m" << YAML::Value << c.perception.crf_position_sxyz_m;
   out << YAML::EndMap;
   out << YAML::Key << "realtime" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "enabled" << YAML::Value << c.realtime.enabled;

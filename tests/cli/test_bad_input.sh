@@ -187,10 +187,11 @@ expect_error "PLY without end_header" "sonomap: error: noend.ply: the header has
 expect_error "missing image" "sonomap: error: nope.png: image file not found" segment nope.png -o l.png
 printf 'garbage' >g.png
 expect_error "corrupt image" "sonomap: error: g.png: not an image OpenCV can decode" segment g.png -o l.png
-expect_error "missing model file" "sonomap: error: /nonexistent/x.onnx: model file not found" segment g.png -o l.png --model /nonexistent/x.onnx
+png ok.png 16 12 8 3 100  # a valid image, so the model is what fails
+expect_error "missing model file" "sonomap: error: /nonexistent/x.onnx: model file not found" segment ok.png -o l.png --model /nonexistent/x.onnx
 mkdir -p md
 printf '{"sonomap_model_manifest": 1, "name": "noinput", "file": "x.onnx", "output": {"kind": "labels", "num_classes": 32, "label_set": "ade20k"}}' >md/noinput.json
-expect_error "manifest without input" "sonomap: error: md/noinput.json: missing object \"input\"" segment g.png -o l.png --model md/noinput.json
+expect_error "manifest without input" "sonomap: error: md/noinput.json: missing object \"input\"" segment ok.png -o l.png --model md/noinput.json
 real="$shared/models/mosaic_r3_labels.onnx"
 if [ -f "$real" ]; then
   png img.png 64 48 8 3 100

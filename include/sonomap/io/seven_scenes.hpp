@@ -54,7 +54,8 @@ class SevenScenesSource final : public FrameSource {
 
   /// The file number of each position.
   [[nodiscard]] const std::vector<std::size_t>& frameNumbers() const { return frame_numbers_; }
-  /// Depth-camera intrinsics from camera-intrinsics.txt (640x480 assumed until a frame is read).
+  /// Depth-camera intrinsics from camera-intrinsics.txt. width_px/height_px are 0: the size is
+  /// each frame's depth image's (Frame::intrinsics, which read() checks: principal point inside).
   [[nodiscard]] const PinholeIntrinsics& intrinsics() const { return intrinsics_; }
 
  private:

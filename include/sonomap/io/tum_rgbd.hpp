@@ -3,12 +3,14 @@
 // groundtruth.txt and the rgb/ and depth/ PNGs they list.
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "sonomap/core/image.hpp"
 #include "sonomap/core/intrinsics.hpp"
 #include "sonomap/core/transform.hpp"
 #include "sonomap/io/frame_source.hpp"
@@ -52,7 +54,14 @@ struct TumPoseSample {
 /// a ground-truth pose becomes a frame (in depth.txt order); Frame.index is its 0-based line
 /// position among the depth.txt entries, timestamp_s the depth timestamp, and T_W_S the
 /// ground-truth pose interpolated at that timestamp. Intrinsics: camera-intrinsics.txt (3x3 K)
-/// in the folder if present, else tumDefaultIntrinsics(folder name).
+/// in the folder if present, for images of any size (read() takes the size from the frame's
+/// depth image and rejects a principal point outside it); else tumDefaultIntrinsics(folder
+/// name), which is for 640x480 images only.
+///
+/// Ground-truth label images (optional, for evaluation; never put into Frame::categories): a
+/// `labels.txt` ('timestamp filename', associated to each depth image like rgb.txt) or else a
+/// `labels/` folder holding a file named like each frame's depth image. 8-bit single-channel
+/// PNGs of category ids 0..7 and 255 (unknown), the size of the depth image.
 class TumSource final : public FrameSource {
  public:
   /// Parses the three lists and associates them; images are read by read().
@@ -63,7 +72,16 @@ class TumSource final : public FrameSource {
   [[nodiscard]] Expected<Frame> read(std::size_t position) const override;
   [[nodiscard]] std::string description() const override;
 
+  /// True if the folder has ground-truth labels: a labels.txt or a labels/ folder.
+  [[nodiscard]] bool hasLabels() const;
+  /// The ground-truth label image of the frame read(position) returns. Errors (naming the file
+  /// and the frame): no labels in the folder, no label image for this frame, a PNG that is not
+  /// 8-bit single-channel, a size other than the depth image's, a value other than 0..7 or 255.
+  [[nodiscard]] Expected<Image<std::uint8_t>> readLabels(std::size_t position) const;
+
   [[nodiscard]] const TumStats& stats() const { return stats_; }
+  /// The K of the folder. From camera-intrinsics.txt its width_px/height_px are 0: the size is
+  /// each frame's (Frame::intrinsics). The built-in defaults are 640x480.
   [[nodiscard]] const PinholeIntrinsics& intrinsics() const { return intrinsics_; }
 
   /// One associated frame: the files and times it is made of.
@@ -74,6 +92,9 @@ class TumSource final : public FrameSource {
     std::filesystem::path depth_path;
     std::filesystem::path rgb_path;
     Transform T_W_S = Transform::Identity();
+    /// The ground-truth label image; empty without labels or if labels.txt has none within
+    /// max_association_dt_s of the depth timestamp.
+    std::filesystem::path label_path;
   };
   [[nodiscard]] const std::vector<Entry>& entries() const { return frames_; }
 
@@ -84,6 +105,9 @@ class TumSource final : public FrameSource {
   TumOptions options_;
   TumStats stats_;
   PinholeIntrinsics intrinsics_;
+  std::filesystem::path intrinsics_path_;   ///< camera-intrinsics.txt, empty for the defaults
+  std::filesystem::path labels_list_path_;  ///< labels.txt if present
+  std::filesystem::path labels_dir_;        ///< labels/ if present and there is no labels.txt
   std::vector<Entry> frames_;
 };
 

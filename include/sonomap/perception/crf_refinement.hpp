@@ -3,6 +3,7 @@
 // and returns the refined segmentation.
 
 #include <cstdint>
+#include <span>
 
 #include "sonomap/core/error.hpp"
 #include "sonomap/core/image.hpp"
@@ -30,9 +31,12 @@ struct CrfRefinementOptions {
 
 /// Refines `segmentation` (at the resolution of `image`) with the dense CRF. Pixels whose
 /// `pixel_state` (optional, PixelState values) is kEmpty get a uniform unary: no point and no
-/// color there, so only their neighbours decide. Errors: size mismatch, CRF errors.
+/// color there, so only their neighbours decide. `positions_m` (optional, 3 per pixel, NaN
+/// without a point) feeds the position kernel (options.crf.position_weight). Errors: size
+/// mismatch, CRF errors.
 [[nodiscard]] Expected<CategorySegmentation> refineWithDenseCrf(
     const Image<Rgb8>& image, const CategorySegmentation& segmentation,
-    const CrfRefinementOptions& options = {}, const Image<std::uint8_t>* pixel_state = nullptr);
+    const CrfRefinementOptions& options = {}, const Image<std::uint8_t>* pixel_state = nullptr,
+    std::span<const float> positions_m = {});
 
 }  // namespace sonomap::perception

@@ -46,6 +46,13 @@ struct DenseCrfOptions {
   float lab_theta_p = 0.1f;   ///< position std dev as a fraction of min(width, height)
   float lab_theta_l = 20.0f;  ///< CIELAB L* std dev (L* in [0, 100])
   float lab_theta_ab = 5.0f;  ///< CIELAB a*, b* std dev
+
+  // Position kernel (with either pairwise model, when the caller passes pixel positions): a
+  // bilateral kernel over pixel position and the sensor-frame 3-D point behind each pixel, so
+  // labels spread along surfaces and stop at depth edges, not only at color edges.
+  float position_weight = 0.0f;   ///< Potts weight; 0: off
+  float position_sxy_px = 20.0f;  ///< pixel position std dev
+  float position_sxyz_m = 0.1f;   ///< 3-D position std dev, metres
 };
 
 struct CrfResult {
@@ -57,10 +64,13 @@ struct CrfResult {
 /// log-probabilities (the densecrf convention); a pixel with equal values in every plane has no
 /// opinion and takes its label from its neighbours. Errors: empty image, num_labels outside
 /// [1, 255], unary size != num_labels * W * H, non-finite unary values, iterations < 0, kernel
-/// parameters that are not finite and positive.
+/// parameters that are not finite and positive, positions of the wrong size.
+/// `positions_m`: empty, or 3 floats per pixel ([y][x][xyz], sensor frame, metres) for the
+/// position kernel; a pixel without a point (NaN) takes part in it only with other such pixels.
 [[nodiscard]] Expected<CrfResult> runDenseCrf(const Image<Rgb8>& image,
                                               std::span<const float> unary, int num_labels,
-                                              const DenseCrfOptions& options = {});
+                                              const DenseCrfOptions& options = {},
+                                              std::span<const float> positions_m = {});
 
 /// CIELAB (L* in [0, 100], a*, b*) of an sRGB color, D65 white, as skimage.color.rgb2lab
 /// (which the MINC CRF used).
@@ -72,7 +82,8 @@ struct CrfResult {
 class DenseCrf {
  public:
   [[nodiscard]] static Expected<DenseCrf> build(const Image<Rgb8>& image, int num_labels,
-                                                const DenseCrfOptions& options = {});
+                                                const DenseCrfOptions& options = {},
+                                                std::span<const float> positions_m = {});
   DenseCrf(DenseCrf&&) noexcept;
   DenseCrf& operator=(DenseCrf&&) noexcept;
   ~DenseCrf();

@@ -13,6 +13,8 @@
 namespace sonomap::pipeline {
 
 enum class CrfMode { kRgb, kLab };
+/// Which image the network segments for organized RGB-D frames (docs/perception.md).
+enum class LabelSource { kColor, kProjection };
 enum class MeshFormat { kNone, kGlb, kGltf, kObj };
 
 struct MapConfig {
@@ -35,14 +37,28 @@ struct MapConfig {
   } map;
 
   struct Perception {
-    bool enabled = true;       ///< false: geometry and color only
-    std::string model;         ///< name or .onnx/.json path; empty: the default model if installed
-    int cnn_threads = 1;       ///< OpenCV DNN threads
-    int image_width_px = 320;  ///< size of the image rebuilt from the cloud (paper eq. 1)
+    bool enabled = true;  ///< false: geometry and color only
+    std::string model;    ///< name or .onnx/.json path; empty: the default model if installed
+    int cnn_threads = 1;  ///< OpenCV DNN threads
+    /// kColor: the sensor's registered color image (organized frames; clouds fall back to
+    /// kProjection); kProjection: the image rebuilt from the cloud (paper eq. 1).
+    LabelSource label_source = LabelSource::kColor;
+    int image_width_px = 320;  ///< size of the segmented image (CRF and labels)
     int image_height_px = 240;
-    bool crf = true;
+    /// Off by default: on real RGB-D (NYUv2 dev frames) it did not raise voxel accuracy by the
+    /// point it costs in time (docs/crf.md, "On real frames").
+    bool crf = false;
     CrfMode crf_mode = CrfMode::kRgb;
     int crf_iterations = 5;
+    // Kernel weights and widths (kRgb) for 320x240 images; docs/crf.md has how they were chosen.
+    double crf_gaussian_weight = 3.0;
+    double crf_bilateral_weight = 10.0;
+    double crf_bilateral_sxy_px = 80.0;
+    double crf_bilateral_srgb = 13.0;
+    /// 3-D position kernel over the point behind each pixel (both modes); 0: off.
+    double crf_position_weight = 0.0;
+    double crf_position_sxy_px = 20.0;
+    double crf_position_sxyz_m = 0.1;
   } perception;
 
   struct Realtime {
@@ -91,6 +107,8 @@ struct MapConfig {
 [[nodiscard]] std::string_view toString(CrfMode mode);
 [[nodiscard]] std::string_view toString(MeshFormat format);
 [[nodiscard]] Expected<CrfMode> parseCrfMode(std::string_view text);
+[[nodiscard]] std::string_view toString(LabelSource source);
+[[nodiscard]] Expected<LabelSource> parseLabelSource(std::string_view text);
 [[nodiscard]] Expected<MeshFormat> parseMeshFormat(std::string_view text);
 
 }  // namespace sonomap::pipeline

@@ -92,6 +92,41 @@ TEST(BadIntrinsics, NotAPinholeMatrix) {
             "camera-intrinsics.txt: line 1: 'nan' is not a finite number");
 }
 
+TEST(BadIntrinsics, SizeFromTheImage) {
+  const auto error = [](std::string_view text, int width_px, int height_px) {
+    auto K = detail::parseCameraMatrixText(text, "camera-intrinsics.txt");
+    if (!K) return K.error().message;
+    EXPECT_EQ(K->width_px, 0);
+    EXPECT_EQ(K->height_px, 0);
+    auto sized =
+        detail::intrinsicsForImage(*K, width_px, height_px, "camera-intrinsics.txt", "depth/1.png");
+    if (!sized) return sized.error().message;
+    EXPECT_EQ(sized->width_px, width_px);
+    EXPECT_EQ(sized->height_px, height_px);
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(error("585 0 320\n0 585 240\n0 0 1\n", 640, 480), "(accepted)");
+  EXPECT_EQ(error("360.9 0 195.7\n0 361.4 139.5\n0 0 1\n", 384, 288), "(accepted)");
+  EXPECT_EQ(error("585 0 0\n0 585 0\n0 0 1\n", 1, 1), "(accepted)");
+  EXPECT_EQ(error("585 0 320\n0 585 240\n0 0 1\n", 320, 240),
+            "camera-intrinsics.txt: principal point (320, 240) is outside the 320x240 image "
+            "depth/1.png (the K is for another image size? camera-intrinsics.txt must hold the K "
+            "for 320x240 images)");
+  EXPECT_EQ(error("585 0 -0.5\n0 585 100\n0 0 1\n", 640, 480).substr(0, 63),
+            "camera-intrinsics.txt: principal point (-0.5, 100) is outside t");
+  EXPECT_EQ(error("585 1 320\n0 585 240\n0 0 1\n", 640, 480),
+            "camera-intrinsics.txt: not a pinhole camera matrix (expected 'fx 0 cx / 0 fy cy / 0 "
+            "0 1')");
+  EXPECT_EQ(error("-585 0 320\n0 585 240\n0 0 1\n", 640, 480),
+            "camera-intrinsics.txt: focal lengths must be finite and positive (fx=-585, fy=585, "
+            "cx=320, cy=240)");
+  EXPECT_EQ(error("585 0 320\n0 0 240\n0 0 1\n", 640, 480),
+            "camera-intrinsics.txt: focal lengths must be finite and positive (fx=585, fy=0, "
+            "cx=320, cy=240)");
+  EXPECT_EQ(error("585 0 320\n0 585 240\n0 0 1\n", 0, 480),
+            "camera-intrinsics.txt: image size 0x480 is not positive");
+}
+
 TEST(BadTumList, LinesAndTimestamps) {
   const auto error = [](std::string_view text) {
     auto list = detail::parseTumImageList(text, "depth.txt");
@@ -332,7 +367,10 @@ TEST_F(TinyTum, ImageSizeMismatches) {
   auto small = (*source)->read(1);
   ASSERT_FALSE(small.ok());
   EXPECT_EQ(small.error().message,
-            path("depth/2.png") + ": image is 320x240 but the camera intrinsics are for 640x480");
+            path("depth/2.png") + ": image is 320x240 but " + dir_.string() +
+                " has no camera-intrinsics.txt and the default TUM intrinsics are for 640x480; "
+                "add camera-intrinsics.txt (a 3x3 K 'fx 0 cx / 0 fy cy / 0 0 1' for 320x240 "
+                "images) to the folder");
 }
 
 }  // namespace

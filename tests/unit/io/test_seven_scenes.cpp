@@ -367,6 +367,10 @@ TEST_F(CorruptSevenScenes, MissingOrBadIntrinsics) {
   EXPECT_ERROR_MENTIONS(readError(), "camera-intrinsics.txt", "pinhole");
   write("camera-intrinsics.txt", "-585 0 320\n0 585 240\n0 0 1\n");
   EXPECT_ERROR_MENTIONS(readError(), "camera-intrinsics.txt", "positive");
+  // A K that cannot belong to the 640x480 images: principal point outside them.
+  write("camera-intrinsics.txt", "585 0 700\n0 585 240\n0 0 1\n");
+  EXPECT_ERROR_MENTIONS(readError(), "camera-intrinsics.txt: principal point (700, 240)",
+                        "640x480 image " + (dir_ / "frame-000000.depth.png").string());
 }
 
 TEST_F(CorruptSevenScenes, BadOptions) {

@@ -48,9 +48,12 @@ perception:
   cnn_threads: 2
   image_width_px: 640
   image_height_px: 480
-  crf: false
+  label_source: projection
+  crf: true
   crf_mode: lab
   crf_iterations: 3
+  crf_bilateral_sxy_px: 50
+  crf_position_weight: 4
 realtime:
   enabled: true
   sensor_rate_hz: 15
@@ -88,7 +91,10 @@ checkpoint:
   EXPECT_EQ(c->perception.cnn_threads, 2);
   EXPECT_EQ(c->perception.image_width_px, 640);
   EXPECT_EQ(c->perception.image_height_px, 480);
-  EXPECT_FALSE(c->perception.crf);
+  EXPECT_TRUE(c->perception.crf);
+  EXPECT_EQ(c->perception.label_source, LabelSource::kProjection);
+  EXPECT_EQ(c->perception.crf_bilateral_sxy_px, 50.0);
+  EXPECT_EQ(c->perception.crf_position_weight, 4.0);
   EXPECT_EQ(c->perception.crf_mode, CrfMode::kLab);
   EXPECT_EQ(c->perception.crf_iterations, 3);
   EXPECT_TRUE(c->realtime.enabled);
@@ -167,8 +173,9 @@ TEST(MapConfig, WrongTypesNameKeyAndValue) {
 }
 
 TEST(MapConfig, OutOfRangeValuesAreRejected) {
-  EXPECT_NE(errorOf("map:\n  resolution_m: 0\n").find("map.resolution_m (--resolution) = 0: must be in"),
-            std::string::npos);
+  EXPECT_NE(
+      errorOf("map:\n  resolution_m: 0\n").find("map.resolution_m (--resolution) = 0: must be in"),
+      std::string::npos);
   EXPECT_NE(errorOf("map:\n  threads: 0\n").find("map.threads"), std::string::npos);
   EXPECT_NE(errorOf("input:\n  min_depth_m: 2\n  max_depth_m: 1\n").find("input.max_depth_m"),
             std::string::npos);
