@@ -27,17 +27,19 @@ perception:
                        # without an image always use projection (docs/perception.md)
   image_width_px: 320  # size the labels (and the CRF) work at
   image_height_px: 240
-  crf: false           # dense CRF after the CNN (off: no measurable gain on real frames,
-                       # docs/crf.md)
+  geometric_prior: true  # ceilings/floors horizontal, walls vertical (depth normals; a level
+                         # camera)
+  fusion: count        # voxel histograms: count (one vote per point) or confidence (weighted)
+  crf: true            # dense CRF after the CNN
   crf_mode: rgb        # rgb (Kraehenbuehl & Koltun) or lab (Bell et al. 2015)
   crf_iterations: 5
-  crf_gaussian_weight: 3     # smoothness kernel Potts weight (densecrf default)
-  crf_bilateral_weight: 10   # appearance kernel Potts weight
+  crf_gaussian_weight: 1     # smoothness kernel Potts weight (densecrf's default: 3)
+  crf_bilateral_weight: 3    # appearance kernel Potts weight (densecrf's: 10)
   crf_bilateral_sxy_px: 80   # appearance kernel position std dev, pixels
   crf_bilateral_srgb: 13     # appearance kernel color std dev
-  crf_position_weight: 0     # 3-D position kernel (point behind each pixel); 0: off
-  crf_position_sxy_px: 20
-  crf_position_sxyz_m: 0.1
+  crf_position_weight: 5     # 3-D position kernel (point behind each pixel); 0: off
+  crf_position_sxy_px: 20    # its pixel std dev
+  crf_position_sxyz_m: 0.1   # its 3-D std dev, metres
 
 realtime:
   enabled: false       # true: geometry every frame, segmentation of keyframes in a worker

@@ -88,6 +88,17 @@ void addMapConfigOptions(CLI::App* cmd, ConfigFlags& a) {
          "unorganized clouds)",
          {"color", "projection"}, &MapConfig::perception, &MapConfig::Perception::label_source,
          &pipeline::parseLabelSource, &pipeline::toString);
+  flag(cmd, a, "--geometric-prior",
+       "Ceilings/floors horizontal, walls/windows/doors vertical, from the depth normals (a "
+       "level camera)",
+       &MapConfig::Perception::geometric_prior, &MapConfig::perception, true);
+  flag(cmd, a, "--no-geometric-prior", "Labels from the network alone (no geometric prior)",
+       &MapConfig::Perception::geometric_prior, &MapConfig::perception, false);
+  choice(cmd, a, "--fusion",
+         "How labels enter the voxel histograms: count (one vote per point) or confidence "
+         "(weighted by the network's confidence)",
+         {"count", "confidence"}, &MapConfig::perception, &MapConfig::Perception::fusion,
+         &pipeline::parseLabelFusion, &pipeline::toString);
   flag(cmd, a, "--no-crf", "Skip the dense CRF after the CNN", &MapConfig::Perception::crf,
        &MapConfig::perception, false);
   flag(cmd, a, "--crf", "Run the dense CRF after the CNN", &MapConfig::Perception::crf,

@@ -1,6 +1,8 @@
 #include "map_run.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -70,6 +72,7 @@ Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
   auto& o = labeling->options_;
   o.projection.width_px = config.image_width_px;
   o.projection.height_px = config.image_height_px;
+  o.use_geometric_prior = config.geometric_prior;
   o.use_crf = config.crf;
   o.crf.crf.iterations = config.crf_iterations;
   o.crf.crf.gaussian_compat = static_cast<float>(config.crf_gaussian_weight);
@@ -80,6 +83,7 @@ Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
   o.crf.crf.position_sxy_px = static_cast<float>(config.crf_position_sxy_px);
   o.crf.crf.position_sxyz_m = static_cast<float>(config.crf_position_sxyz_m);
   labeling->label_source_ = config.label_source;
+  labeling->fusion_ = config.fusion;
   o.crf.crf.pairwise = config.crf_mode == pipeline::CrfMode::kLab
                            ? perception::CrfPairwise::kLabBell
                            : perception::CrfPairwise::kRgbBilateral;
@@ -95,11 +99,14 @@ std::string PerceptionLabeling::description() const {
               : "dense CRF (RGB)";
   }
   if (options_.use_crf && options_.crf.crf.position_weight > 0.0f) crf += " + 3-D position kernel";
+  if (options_.use_geometric_prior) crf = "geometric prior, " + crf;
+  if (fusion_ == pipeline::LabelFusion::kConfidence) crf += ", confidence-weighted fusion";
   const char* image = label_source_ == pipeline::LabelSource::kColor
-                          ? "the sensor's color images (projection for clouds), at"
-                          : "images rebuilt from the cloud,";
-  return fmt::format("{} on {} {}x{}, {}", model_name_, image, options_.projection.width_px,
-                     options_.projection.height_px, crf);
+                          ? "segmentations of the sensor's color images (clouds: rebuilt by "
+                            "projection)"
+                          : "images rebuilt from the cloud";
+  return fmt::format("{} on {}x{} {}, {}", model_name_, options_.projection.width_px,
+                     options_.projection.height_px, image, crf);
 }
 
 Expected<Image<std::uint8_t>> PerceptionLabeling::networkLabels(const Image<Rgb8>& image) {
@@ -136,6 +143,14 @@ Status PerceptionLabeling::label(const Frame& frame, PointCloud& cloud_S, bool f
                                           *segmenter_, mapping_, options)
           : perception::segmentCloud(cloud_S, frame.intrinsics, *segmenter_, mapping_, options);
   if (!result) return makeError("frame {}: {}", frame.index, result.error().message);
+  if (fusion_ == pipeline::LabelFusion::kConfidence) {
+    // 1 + 15 x confidence: a confident label outvotes up to 16 unsure ones in its voxel.
+    cloud_S.label_weights.resize(cloud_S.size());
+    for (std::size_t i = 0; i < cloud_S.size(); ++i) {
+      const float c = std::clamp(result->point_confidence[i], 0.0f, 1.0f);
+      cloud_S.label_weights[i] = static_cast<std::uint8_t>(1 + std::lround(15.0f * c));
+    }
+  }
   const auto& t = result->times;
   totals_.projection_ms += t.projection_ms;
   totals_.hole_filling_ms += t.hole_filling_ms;

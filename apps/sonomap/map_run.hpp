@@ -55,6 +55,7 @@ class PerceptionLabeling {
   perception::CloudSegmentationOptions options_;
   std::string model_name_;
   pipeline::LabelSource label_source_ = pipeline::LabelSource::kColor;
+  pipeline::LabelFusion fusion_ = pipeline::LabelFusion::kCount;
   mutable std::mutex mutex_;
   perception::PerceptionTimes totals_;
   std::size_t frames_ = 0;

@@ -119,6 +119,7 @@ PointCloud transformCloud(const PointCloud& cloud_S, const Transform& T_W_S) {
   PointCloud cloud_W;
   cloud_W.colors = cloud_S.colors;
   cloud_W.categories = cloud_S.categories;
+  cloud_W.label_weights = cloud_S.label_weights;
   cloud_W.pixel_index = cloud_S.pixel_index;
   cloud_W.points.resize(cloud_S.points.size());
   const Eigen::Matrix3d R = T_W_S.linear();

@@ -258,6 +258,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   // over the bundle of rays that end in it.
   const bool has_colors = cloud_W.colors.size() == n;
   const bool has_categories = cloud_W.categories.size() == n;
+  const bool has_weights = has_categories && cloud_W.label_weights.size() == n;
   const bool keep_hits = has_colors || has_categories;
   const bool octants = options.ray_subsampling == RaySubsampling::kPerEndpointOctant;
   rays_.clear();
@@ -434,7 +435,10 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
         cached_key = key;
       }
       if (has_colors) attributes->addColor(cloud_W.colors[i]);
-      if (has_categories) attributes->histogram.add(cloud_W.categories[i]);
+      if (has_categories) {
+        attributes->histogram.add(cloud_W.categories[i],
+                                  has_weights ? cloud_W.label_weights[i] : std::uint8_t{1});
+      }
     }
   }
   for (int t = 0; t < threads; ++t) scratch_[t].clear();

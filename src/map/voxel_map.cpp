@@ -77,6 +77,7 @@ void VoxelMap::addObservation(const VoxelKey& key, const Rgb8* color, std::uint8
 std::size_t VoxelMap::addLabels(const Eigen::Vector3f& origin_W, const PointCloud& cloud_W,
                                 double max_range_m) {
   if (cloud_W.categories.size() != cloud_W.points.size()) return 0;
+  const bool has_weights = cloud_W.label_weights.size() == cloud_W.points.size();
   std::size_t added = 0;
   for (std::size_t i = 0; i < cloud_W.points.size(); ++i) {
     const std::uint8_t category = cloud_W.categories[i];
@@ -86,7 +87,7 @@ std::size_t VoxelMap::addLabels(const Eigen::Vector3f& origin_W, const PointClou
     if (max_range_m > 0.0 && rayLength(origin_W, p) > max_range_m) continue;
     const VoxelKey key = keyOf(p.cast<double>());
     if (occupancyAt(key) == Occupancy::kUnknown) continue;
-    attributesFor(key).histogram.add(category);
+    attributesFor(key).histogram.add(category, has_weights ? cloud_W.label_weights[i] : 1);
     ++added;
   }
   return added;

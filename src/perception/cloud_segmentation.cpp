@@ -31,6 +31,10 @@ Expected<CloudSegmentation> segmentCloud(PointCloud& cloud_S, const PinholeIntri
   auto categories = segmentCategories(segmenter, out.image.color, mapping, options.categories);
   if (!categories) return categories.error();
   out.segmentation = std::move(categories).value();
+  if (options.use_geometric_prior) {
+    applyGeometricPrior(out.segmentation, out.image.depth_m, out.image.intrinsics, options.up_S,
+                        options.geometric_prior);
+  }
   out.times.cnn_ms = msSince(start);
 
   if (options.keep_before_crf && options.use_crf) out.before_crf = out.segmentation;

@@ -95,6 +95,10 @@ Expected<CloudSegmentation> segmentColorImage(PointCloud& cloud_S, const Image<R
                                          w, h, options.categories);
   if (!categories) return categories.error();
   out.segmentation = std::move(categories).value();
+  if (options.use_geometric_prior && !depth_m.empty()) {
+    applyGeometricPrior(out.segmentation, out.image.depth_m, out.image.intrinsics, options.up_S,
+                        options.geometric_prior);
+  }
   out.times.cnn_ms = msSince(start);
 
   if (options.keep_before_crf && options.use_crf) out.before_crf = out.segmentation;

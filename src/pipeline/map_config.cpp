@@ -156,6 +156,16 @@ Expected<LabelSource> parseLabelSource(std::string_view text) {
   return makeError("label source '{}' is not one of: color, projection", text);
 }
 
+std::string_view toString(LabelFusion fusion) {
+  return fusion == LabelFusion::kConfidence ? "confidence" : "count";
+}
+
+Expected<LabelFusion> parseLabelFusion(std::string_view text) {
+  if (text == "count") return LabelFusion::kCount;
+  if (text == "confidence") return LabelFusion::kConfidence;
+  return makeError("label fusion '{}' is not one of: count, confidence", text);
+}
+
 Expected<MeshFormat> parseMeshFormat(std::string_view text) {
   for (const MeshFormat f :
        {MeshFormat::kNone, MeshFormat::kGlb, MeshFormat::kGltf, MeshFormat::kObj}) {
@@ -289,6 +299,8 @@ Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string
         {"model", text(c.perception.model)},
         {"cnn_threads", integer(c.perception.cnn_threads)},
         {"label_source", choice(c.perception.label_source, &parseLabelSource)},
+        {"geometric_prior", boolean(c.perception.geometric_prior)},
+        {"fusion", choice(c.perception.fusion, &parseLabelFusion)},
         {"image_width_px", integer(c.perception.image_width_px)},
         {"image_height_px", integer(c.perception.image_height_px)},
         {"crf", boolean(c.perception.crf)},
@@ -376,6 +388,8 @@ std::string mapConfigToYaml(const MapConfig& c) {
   out << YAML::Key << "cnn_threads" << YAML::Value << c.perception.cnn_threads;
   out << YAML::Key << "label_source" << YAML::Value
       << std::string(toString(c.perception.label_source));
+  out << YAML::Key << "geometric_prior" << YAML::Value << c.perception.geometric_prior;
+  out << YAML::Key << "fusion" << YAML::Value << std::string(toString(c.perception.fusion));
   out << YAML::Key << "image_width_px" << YAML::Value << c.perception.image_width_px;
   out << YAML::Key << "image_height_px" << YAML::Value << c.perception.image_height_px;
   out << YAML::Key << "crf" << YAML::Value << c.perception.crf;

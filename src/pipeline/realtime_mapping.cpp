@@ -226,6 +226,7 @@ Expected<RealtimeStats> mapRealtime(const io::FrameSource& source, map::VoxelMap
         return;
       }
       job.cloud_W.categories = std::move(job.cloud_S.categories);
+      job.cloud_W.label_weights = std::move(job.cloud_S.label_weights);
       stats.labels_added +=
           map.addLabels(job.origin_W, job.cloud_W, options.integration.max_range_m);
       ++stats.keyframes_labelled;

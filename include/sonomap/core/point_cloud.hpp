@@ -13,9 +13,12 @@ namespace sonomap {
 /// variable's name (`cloud_S`, `cloud_W`). Every non-empty attribute has points.size() entries.
 struct PointCloud {
   std::vector<Eigen::Vector3f> points;
-  std::vector<Rgb8> colors;                 ///< empty, or one color per point
-  std::vector<std::uint8_t> categories;     ///< empty, or one Category id (255 unknown) per point
-  std::vector<std::uint32_t> pixel_index;   ///< empty, or linear index y*width+x of the source pixel
+  std::vector<Rgb8> colors;                ///< empty, or one color per point
+  std::vector<std::uint8_t> categories;    ///< empty, or one Category id (255 unknown) per point
+  std::vector<std::uint32_t> pixel_index;  ///< empty, or linear index y*width+x of the source pixel
+  /// Empty (every label counts once), or the weight (1..255) each point's label adds to its
+  /// voxel's material histogram: confidence-weighted fusion.
+  std::vector<std::uint8_t> label_weights;
 
   [[nodiscard]] std::size_t size() const { return points.size(); }
   [[nodiscard]] bool empty() const { return points.empty(); }

@@ -17,14 +17,14 @@ class MaterialHistogram {
   static constexpr int kUnknownBin = kNumCategories;
   using Count = std::uint16_t;
 
-  /// Adds one observation of `label` (0..7, anything else counts as unknown). When a bin would
-  /// overflow, every bin is halved first: counts never wrap and their ratios are kept.
-  void add(std::uint8_t label) {
+  /// Adds `weight` observations of `label` (0..7, anything else counts as unknown). When a bin
+  /// would overflow, every bin is halved first: counts never wrap and their ratios are kept.
+  void add(std::uint8_t label, std::uint8_t weight = 1) {
     const int bin = label < kNumCategories ? label : kUnknownBin;
-    if (counts_[bin] == std::numeric_limits<Count>::max()) {
+    while (counts_[bin] > std::numeric_limits<Count>::max() - weight) {
       for (auto& c : counts_) c = static_cast<Count>(c >> 1);
     }
-    ++counts_[bin];
+    counts_[bin] = static_cast<Count>(counts_[bin] + weight);
   }
 
   [[nodiscard]] Count count(int bin) const { return counts_[bin]; }

@@ -104,7 +104,8 @@ class VoxelMap {
   /// Integrates one scan with OctoMap insertPointCloud semantics (discretize off): every ray
   /// from `origin_W` to a point marks the voxels it crosses free, except the endpoint voxel; each
   /// voxel is updated at most once per scan, endpoints win over free. Colors and categories
-  /// (when present in `cloud_W`) are integrated into the endpoint voxels, point by point.
+  /// (when present in `cloud_W`, with their label_weights) are integrated into the endpoint voxels,
+  /// point by point.
   /// Non-finite points are skipped and counted.
   ScanStats integrateScan(const Eigen::Vector3f& origin_W, const PointCloud& cloud_W,
                           const IntegrationOptions& options = {});

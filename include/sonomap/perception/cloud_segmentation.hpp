@@ -10,6 +10,7 @@
 #include "sonomap/core/point_cloud.hpp"
 #include "sonomap/perception/category_segmentation.hpp"
 #include "sonomap/perception/crf_refinement.hpp"
+#include "sonomap/perception/geometric_prior.hpp"
 #include "sonomap/perception/hole_filling.hpp"
 #include "sonomap/perception/label_mapping.hpp"
 #include "sonomap/perception/point_labels.hpp"
@@ -22,6 +23,11 @@ struct CloudSegmentationOptions {
   ProjectionOptions projection;
   HoleFillOptions hole_fill;
   CategoryOptions categories;
+  /// Geometric prior from the depth (geometric_prior.hpp), before the CRF.
+  bool use_geometric_prior = false;
+  GeometricPriorOptions geometric_prior;
+  /// The scene's up in the sensor frame: the camera's up for a level camera.
+  Eigen::Vector3f up_S = -Eigen::Vector3f::UnitY();
   bool use_crf = true;
   /// Keep the CNN's segmentation before the CRF in the result (for figures); costs a copy.
   bool keep_before_crf = false;
@@ -33,7 +39,7 @@ struct CloudSegmentationOptions {
 struct PerceptionTimes {
   double projection_ms = 0.0;
   double hole_filling_ms = 0.0;
-  double cnn_ms = 0.0;  ///< network and category mapping
+  double cnn_ms = 0.0;  ///< network and category mapping (and the geometric prior)
   double crf_ms = 0.0;
   double labeling_ms = 0.0;
 };

@@ -15,6 +15,9 @@ namespace sonomap::pipeline {
 enum class CrfMode { kRgb, kLab };
 /// Which image the network segments for organized RGB-D frames (docs/perception.md).
 enum class LabelSource { kColor, kProjection };
+/// How a point's label enters its voxel's material histogram: one count (the paper), or a weight
+/// that grows with the network's confidence in it (1 + 15 x confidence).
+enum class LabelFusion { kCount, kConfidence };
 enum class MeshFormat { kNone, kGlb, kGltf, kObj };
 
 struct MapConfig {
@@ -43,20 +46,22 @@ struct MapConfig {
     /// kColor: the sensor's registered color image (organized frames; clouds fall back to
     /// kProjection); kProjection: the image rebuilt from the cloud (paper eq. 1).
     LabelSource label_source = LabelSource::kColor;
+    /// Ceilings and floors horizontal, walls vertical, from the depth normals (a level camera).
+    bool geometric_prior = true;
+    LabelFusion fusion = LabelFusion::kCount;
     int image_width_px = 320;  ///< size of the segmented image (CRF and labels)
     int image_height_px = 240;
-    /// Off by default: on real RGB-D (NYUv2 dev frames) it did not raise voxel accuracy by the
-    /// point it costs in time (docs/crf.md, "On real frames").
-    bool crf = false;
+    bool crf = true;
     CrfMode crf_mode = CrfMode::kRgb;
     int crf_iterations = 5;
-    // Kernel weights and widths (kRgb) for 320x240 images; docs/crf.md has how they were chosen.
-    double crf_gaussian_weight = 3.0;
-    double crf_bilateral_weight = 10.0;
+    // Kernel weights and widths (kRgb), chosen on real RGB-D frames at 320x240 (docs/crf.md):
+    // weak color kernels, a strong 3-D position kernel, so labels follow surfaces.
+    double crf_gaussian_weight = 1.0;
+    double crf_bilateral_weight = 3.0;
     double crf_bilateral_sxy_px = 80.0;
     double crf_bilateral_srgb = 13.0;
     /// 3-D position kernel over the point behind each pixel (both modes); 0: off.
-    double crf_position_weight = 0.0;
+    double crf_position_weight = 5.0;
     double crf_position_sxy_px = 20.0;
     double crf_position_sxyz_m = 0.1;
   } perception;
@@ -109,6 +114,8 @@ struct MapConfig {
 [[nodiscard]] Expected<CrfMode> parseCrfMode(std::string_view text);
 [[nodiscard]] std::string_view toString(LabelSource source);
 [[nodiscard]] Expected<LabelSource> parseLabelSource(std::string_view text);
+[[nodiscard]] std::string_view toString(LabelFusion fusion);
+[[nodiscard]] Expected<LabelFusion> parseLabelFusion(std::string_view text);
 [[nodiscard]] Expected<MeshFormat> parseMeshFormat(std::string_view text);
 
 }  // namespace sonomap::pipeline

@@ -106,6 +106,43 @@ TEST(MaterialHistogram, TieRuleUnknownAndSaturation) {
   EXPECT_GT(s.count(3), 0);
 }
 
+TEST(MaterialHistogram, WeightedLabelsOutvoteUnweightedOnes) {
+  MaterialHistogram h;
+  for (int i = 0; i < 3; ++i) h.add(0);
+  h.add(5, 4);
+  EXPECT_EQ(h.count(5), 4);
+  EXPECT_EQ(h.material(), 5);
+  MaterialHistogram s;  // saturation with weights halves first, never wraps
+  for (int i = 0; i < 5000; ++i) s.add(1, 255);
+  EXPECT_GT(s.count(1), 65535 / 2 - 255);
+  EXPECT_EQ(s.material(), 1);
+}
+
+TEST(VoxelMap, LabelWeightsFeedTheHistogram) {
+  // Three unsure wall points and one confident chair point in one voxel: with weights (fusion by
+  // confidence) the chair wins, without them the wall does; integrateScan and addLabels agree.
+  PointCloud cloud;
+  cloud.points = {
+      {1.01f, 0.01f, 0.01f}, {1.02f, 0.01f, 0.01f}, {1.03f, 0.01f, 0.01f}, {1.04f, 0.01f, 0.01f}};
+  cloud.categories = {0, 0, 0, 7};
+  const Eigen::Vector3f origin = Eigen::Vector3f::Zero();
+  VoxelMap counted;
+  counted.integrateScan(origin, cloud);
+  const VoxelKey key = counted.keyOf({1.02, 0.01, 0.01});
+  EXPECT_EQ(counted.voxel(key)->material(), 0);
+  cloud.label_weights = {2, 2, 2, 16};
+  VoxelMap weighted;
+  weighted.integrateScan(origin, cloud);
+  EXPECT_EQ(weighted.voxel(key)->material(), 7);
+  EXPECT_EQ(weighted.voxel(key)->attributes->histogram.count(7), 16);
+  PointCloud geometry = cloud;
+  geometry.categories.clear();
+  VoxelMap later;
+  later.integrateScan(origin, geometry);
+  EXPECT_EQ(later.addLabels(origin, cloud), 4u);
+  EXPECT_EQ(later.voxel(key)->attributes->histogram, weighted.voxel(key)->attributes->histogram);
+}
+
 TEST(VoxelAttributes, ColorCountSaturatesWithoutChangingTheMean) {
   VoxelAttributes a;
   for (int i = 0; i < 200000; ++i) a.addColor({100, 150, 200});

@@ -177,6 +177,7 @@ TEST(HoleFilling, LargeHoleClosesRingByRingUpToTheMaximumRadius) {
   }
   HoleFillOptions options;
   options.max_radius_px = 3;
+  options.fill_remaining = false;  // the mean filter alone (push-pull: test_rgbd_segmentation)
   Image<Rgb8> c3 = color;
   Image<std::uint8_t> s3 = state;
   // Rings at Chebyshev distance 1..3 from the rim: 13^2 - 7^2 = 120 pixels.

@@ -49,7 +49,9 @@ perception:
   image_width_px: 640
   image_height_px: 480
   label_source: projection
-  crf: true
+  geometric_prior: false
+  fusion: confidence
+  crf: false
   crf_mode: lab
   crf_iterations: 3
   crf_bilateral_sxy_px: 50
@@ -91,7 +93,9 @@ checkpoint:
   EXPECT_EQ(c->perception.cnn_threads, 2);
   EXPECT_EQ(c->perception.image_width_px, 640);
   EXPECT_EQ(c->perception.image_height_px, 480);
-  EXPECT_TRUE(c->perception.crf);
+  EXPECT_FALSE(c->perception.crf);
+  EXPECT_FALSE(c->perception.geometric_prior);
+  EXPECT_EQ(c->perception.fusion, LabelFusion::kConfidence);
   EXPECT_EQ(c->perception.label_source, LabelSource::kProjection);
   EXPECT_EQ(c->perception.crf_bilateral_sxy_px, 50.0);
   EXPECT_EQ(c->perception.crf_position_weight, 4.0);
@@ -164,6 +168,14 @@ TEST(MapConfig, WrongTypesNameKeyAndValue) {
   EXPECT_NE(e.find("expected a finite number"), std::string::npos) << e;
   e = errorOf("perception:\n  crf_mode: hsv\n");
   EXPECT_NE(e.find("CRF mode 'hsv' is not one of: rgb, lab"), std::string::npos) << e;
+  e = errorOf("perception:\n  label_source: lidar\n");
+  EXPECT_NE(e.find("label source 'lidar' is not one of: color, projection"), std::string::npos)
+      << e;
+  e = errorOf("perception:\n  fusion: bayes\n");
+  EXPECT_NE(e.find("label fusion 'bayes' is not one of: count, confidence"), std::string::npos)
+      << e;
+  e = errorOf("perception:\n  crf_position_sxyz_m: 0\n");
+  EXPECT_NE(e.find("perception.crf_position_sxyz_m"), std::string::npos) << e;
   e = errorOf("output:\n  render_frames: [1, -2]\n");
   EXPECT_NE(e.find("frame index -2 is negative"), std::string::npos) << e;
   e = errorOf("map: 3\n");
