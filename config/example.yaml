@@ -33,8 +33,8 @@ perception:
   crf: true            # dense CRF after the CNN
   crf_mode: rgb        # rgb (Kraehenbuehl & Koltun) or lab (Bell et al. 2015)
   crf_iterations: 5
-  crf_gaussian_weight: 1     # smoothness kernel Potts weight (densecrf's default: 3)
-  crf_bilateral_weight: 3    # appearance kernel Potts weight (densecrf's: 10)
+  crf_gaussian_weight: 0     # smoothness kernel Potts weight (densecrf's default: 3; 0: off)
+  crf_bilateral_weight: 0    # appearance (color) kernel Potts weight (densecrf's: 10; 0: off)
   crf_bilateral_sxy_px: 80   # appearance kernel position std dev, pixels
   crf_bilateral_srgb: 13     # appearance kernel color std dev
   crf_position_weight: 5     # 3-D position kernel (point behind each pixel); 0: off

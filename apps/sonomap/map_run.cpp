@@ -7,6 +7,9 @@
 #include <fstream>
 #include <string>
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
 #include "command.hpp"
 #include "sonomap/export/mesh_export.hpp"
 #include "sonomap/export/octomap_compat.hpp"
@@ -92,13 +95,23 @@ Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
 }
 
 std::string PerceptionLabeling::description() const {
+  // The kernels that are on (weight > 0), so the line says what actually runs.
   std::string crf = "no CRF";
   if (options_.use_crf) {
-    crf = options_.crf.crf.pairwise == perception::CrfPairwise::kLabBell
-              ? "dense CRF (CIELAB, Bell et al.)"
-              : "dense CRF (RGB)";
+    const perception::DenseCrfOptions& k = options_.crf.crf;
+    std::vector<std::string> kernels;
+    if (k.pairwise == perception::CrfPairwise::kLabBell) {
+      if (k.lab_weight > 0.0f) kernels.emplace_back("CIELAB (Bell et al.)");
+    } else {
+      if (k.gaussian_compat > 0.0f) kernels.emplace_back("smoothness");
+      if (k.bilateral_compat > 0.0f) kernels.emplace_back("RGB appearance");
+    }
+    if (k.position_weight > 0.0f) kernels.emplace_back("3-D position");
+    crf = "dense CRF (" +
+          (kernels.empty() ? std::string("no kernels")
+                           : fmt::format("{}", fmt::join(kernels, " + "))) +
+          ")";
   }
-  if (options_.use_crf && options_.crf.crf.position_weight > 0.0f) crf += " + 3-D position kernel";
   if (options_.use_geometric_prior) crf = "geometric prior, " + crf;
   if (fusion_ == pipeline::LabelFusion::kConfidence) crf += ", confidence-weighted fusion";
   const char* image = label_source_ == pipeline::LabelSource::kColor

@@ -147,4 +147,30 @@ ConfusionMatrix VoxelTruth::score(const map::VoxelMap& map, const ScoreAs& score
   return confusion;
 }
 
+Expected<MaterialChange> compareMaterials(const map::VoxelMap& before, const map::VoxelMap& after) {
+  if (before.resolution_m() != after.resolution_m()) {
+    return makeError("the maps have different resolutions ({} m and {} m)", before.resolution_m(),
+                     after.resolution_m());
+  }
+  MaterialChange change;
+  before.forEachOccupied([&](const map::VoxelView& v) {
+    if (v.material() == kUnknownLabel) return;
+    const auto other = after.voxel(v.key);
+    if (!other || !after.model().occupied(other->log_odds) || other->material() == kUnknownLabel) {
+      ++change.only_before;
+      return;
+    }
+    ++change.compared;
+    if (other->material() != v.material()) ++change.changed;
+  });
+  after.forEachOccupied([&](const map::VoxelView& v) {
+    if (v.material() == kUnknownLabel) return;
+    const auto other = before.voxel(v.key);
+    if (!other || !before.model().occupied(other->log_odds) || other->material() == kUnknownLabel) {
+      ++change.only_after;
+    }
+  });
+  return change;
+}
+
 }  // namespace sonomap::pipeline

@@ -17,3 +17,9 @@ set_tests_properties(Cli.Render PROPERTIES LABELS cli TIMEOUT 600)
 add_test(NAME Cli.MapPipeline
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_map_pipeline_cli.sh $<TARGET_FILE:sonomap>)
 set_tests_properties(Cli.MapPipeline PROPERTIES LABELS cli TIMEOUT 900)
+
+# sonomap eval labels / stability: exact scores on synthetic scenes, bad ground truth, and the
+# label-quality targets on the real NYUv2 dev frames (docs/evaluation.md).
+add_test(NAME Cli.Eval
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_eval_cli.sh $<TARGET_FILE:sonomap> ${PROJECT_SOURCE_DIR}/../shared)
+set_tests_properties(Cli.Eval PROPERTIES LABELS cli TIMEOUT 600)

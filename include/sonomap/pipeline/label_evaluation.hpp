@@ -86,4 +86,20 @@ class VoxelTruth {
       counts_;
 };
 
+/// How the materials of a map changed between two snapshots of one run (e.g. after frame 150 and
+/// after frame 300): over the voxels occupied with a material in both.
+struct MaterialChange {
+  std::size_t compared = 0;     ///< voxels occupied with a known material in both maps
+  std::size_t changed = 0;      ///< ... whose material differs
+  std::size_t only_before = 0;  ///< occupied with a material in `before` only
+  std::size_t only_after = 0;   ///< ... in `after` only
+  [[nodiscard]] double changedFraction() const {
+    return compared ? static_cast<double>(changed) / static_cast<double>(compared) : 0.0;
+  }
+};
+
+/// Compares two maps voxel by voxel. Errors: different resolutions.
+[[nodiscard]] Expected<MaterialChange> compareMaterials(const map::VoxelMap& before,
+                                                        const map::VoxelMap& after);
+
 }  // namespace sonomap::pipeline

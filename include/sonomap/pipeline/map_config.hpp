@@ -55,9 +55,10 @@ struct MapConfig {
     CrfMode crf_mode = CrfMode::kRgb;
     int crf_iterations = 5;
     // Kernel weights and widths (kRgb), chosen on real RGB-D frames at 320x240 (docs/crf.md):
-    // weak color kernels, a strong 3-D position kernel, so labels follow surfaces.
-    double crf_gaussian_weight = 1.0;
-    double crf_bilateral_weight = 3.0;
+    // the 3-D position kernel alone, so labels follow surfaces; the color kernels (densecrf's
+    // 3 and 10) added nothing there and cost 25 ms a frame. 0 turns a kernel off.
+    double crf_gaussian_weight = 0.0;
+    double crf_bilateral_weight = 0.0;
     double crf_bilateral_sxy_px = 80.0;
     double crf_bilateral_srgb = 13.0;
     /// 3-D position kernel over the point behind each pixel (both modes); 0: off.

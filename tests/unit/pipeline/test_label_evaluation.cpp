@@ -84,6 +84,31 @@ TEST(VoxelTruth, MajorityPerVoxelAndUnlabelledVoxelsSkipped) {
   EXPECT_EQ(far.score(m, ScoreAs()).count(1, ConfusionMatrix::kUnknownColumn), 1u);
 }
 
+TEST(CompareMaterials, CountsChangedAndOneSidedVoxels) {
+  const Eigen::Vector3f origin(0.0f, 0.0f, 0.0f);
+  PointCloud a;
+  a.points = {{1.01f, 0.01f, 0.01f}, {1.51f, 0.01f, 0.01f}, {2.01f, 0.01f, 0.01f}};
+  a.categories = {0, 1, 5};
+  map::VoxelMap before;
+  before.integrateScan(origin, a);
+  map::VoxelMap after;
+  PointCloud b = a;
+  b.categories = {0, 7, kUnknownLabel};  // same, changed, no material
+  b.points.push_back({2.51f, 0.01f, 0.01f});
+  b.categories.push_back(3);  // new voxel
+  after.integrateScan(origin, b);
+  auto c = compareMaterials(before, after);
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->compared, 2u);
+  EXPECT_EQ(c->changed, 1u);
+  EXPECT_DOUBLE_EQ(c->changedFraction(), 0.5);
+  EXPECT_EQ(c->only_before, 1u);  // the voxel whose material became unknown
+  EXPECT_EQ(c->only_after, 1u);
+  map::MapOptions coarse;
+  coarse.resolution_m = 0.1;
+  EXPECT_FALSE(compareMaterials(before, map::VoxelMap(coarse)));
+}
+
 io::SyntheticSource smallOffice(std::size_t frames) {
   io::SyntheticScene scene = io::makeOfficeScene();
   auto path = io::makeRobotPath(scene, frames);
