@@ -30,6 +30,11 @@ struct BenchPipelineArgs {
   int keyframe_interval = 5;
   int cnn_threads = 1;
   bool skip_offline = false;
+  std::string config_path;  ///< perception section of a `sonomap map` YAML config (a baseline)
+  // Set by the parser: whether the flag was given (it then wins over the config file).
+  const CLI::Option* image_width_opt = nullptr;
+  const CLI::Option* image_height_opt = nullptr;
+  const CLI::Option* cnn_threads_opt = nullptr;
 };
 
 double percentile(std::vector<double> v, double p) {
@@ -50,10 +55,19 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   const FrameRange realtime_range =
       orFail(pipeline::clipRange(orFail(parseFrameRange(args.realtime_frames)), source->size()));
   pipeline::MapConfig::Perception perception;
-  perception.model = args.model;
-  perception.image_width_px = args.image_width_px;
-  perception.image_height_px = args.image_height_px;
-  perception.cnn_threads = args.cnn_threads;
+  if (!args.config_path.empty())
+    perception = orFail(pipeline::loadMapConfig(args.config_path)).perception;
+  if (!args.model.empty()) perception.model = args.model;
+  const auto given = [](const CLI::Option* o) { return o == nullptr || o->count() > 0; };
+  if (args.config_path.empty() || given(args.image_width_opt)) {
+    perception.image_width_px = args.image_width_px;
+  }
+  if (args.config_path.empty() || given(args.image_height_opt)) {
+    perception.image_height_px = args.image_height_px;
+  }
+  if (args.config_path.empty() || given(args.cnn_threads_opt)) {
+    perception.cnn_threads = args.cnn_threads;
+  }
   const auto labeling = orFail(PerceptionLabeling::create(perception, "sonomap bench pipeline"));
   if (!labeling) fail(makeError("bench pipeline needs a segmentation model (--model)"));
   std::printf("machine: %s, %u hardware threads\n", cpuModelName().c_str(),
@@ -182,16 +196,23 @@ void registerPipelineBench(CLI::App& bench) {
   cmd->add_option("--model", args->model,
                   "Segmentation model (default: as `sonomap map`, mosaic_r3_384x512_scores for "
                   "4:3 images if installed, else mosaic_r3_scores)");
-  cmd->add_option("--image-width", args->image_width_px, "Segmentation image width")
-      ->capture_default_str();
-  cmd->add_option("--image-height", args->image_height_px, "Segmentation image height")
-      ->capture_default_str();
+  args->image_width_opt =
+      cmd->add_option("--image-width", args->image_width_px, "Segmentation image width")
+          ->capture_default_str();
+  args->image_height_opt =
+      cmd->add_option("--image-height", args->image_height_px, "Segmentation image height")
+          ->capture_default_str();
+  cmd->add_option("--config", args->config_path,
+                  "Take the perception settings from this `sonomap map` YAML config (e.g. an "
+                  "older pipeline as the baseline); the flags above win when given")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--rate", args->sensor_rate_hz, "Real-time sensor rate (Hz)")
       ->capture_default_str();
   cmd->add_option("--keyframe-interval", args->keyframe_interval,
                   "Real-time: a keyframe every N frames (when the worker is free)")
       ->capture_default_str();
-  cmd->add_option("--cnn-threads", args->cnn_threads, "OpenCV DNN threads")->capture_default_str();
+  args->cnn_threads_opt = cmd->add_option("--cnn-threads", args->cnn_threads, "OpenCV DNN threads")
+                              ->capture_default_str();
   cmd->add_flag("--skip-offline", args->skip_offline, "Skip the offline (every frame) pass");
   cmd->callback([args] { runBenchPipeline(*args); });
 }
