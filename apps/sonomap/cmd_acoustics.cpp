@@ -11,6 +11,7 @@
 
 #include "command.hpp"
 #include "sonomap/acoustics/room_acoustics.hpp"
+#include "sonomap/core/atomic_file.hpp"
 #include "sonomap/export/mesh_export.hpp"
 #include "sonomap/export/mesh_io.hpp"
 #include "sonomap/export/mesh_voxelize.hpp"
@@ -31,14 +32,28 @@ void addMaterialOptions(CLI::App& sub, MaterialArgs& args) {
                  "Category -> material JSON (default: data/materials/category_materials.json)");
 }
 
+std::filesystem::path materialsPath(const MaterialArgs& args) {
+  return args.materials.empty() ? acoustics::defaultMaterialsPath()
+                                : std::filesystem::path(args.materials);
+}
+std::filesystem::path assignmentPath(const MaterialArgs& args) {
+  return args.assignment.empty() ? acoustics::defaultAssignmentPath()
+                                 : std::filesystem::path(args.assignment);
+}
+
+/// The material files as inputs that no output may overwrite.
+std::vector<PathArgument> materialInputs(const MaterialArgs& args) {
+  return {{"--materials", materialsPath(args)}, {"--assignment", assignmentPath(args)}};
+}
+
 std::pair<acoustics::MaterialDatabase, acoustics::MaterialAssignment> loadMaterials(
     const MaterialArgs& args) {
+  // A FIFO would block the JSON reader and /dev/zero feed it forever.
+  orFail(checkRegularFileForReading(materialsPath(args)));
+  orFail(checkRegularFileForReading(assignmentPath(args)));
   auto db = orFail(args.materials.empty() ? acoustics::MaterialDatabase::loadDefault()
                                           : acoustics::MaterialDatabase::load(args.materials));
-  auto assignment = orFail(acoustics::MaterialAssignment::load(
-      args.assignment.empty() ? acoustics::defaultAssignmentPath()
-                              : std::filesystem::path(args.assignment),
-      db));
+  auto assignment = orFail(acoustics::MaterialAssignment::load(assignmentPath(args), db));
   return {std::move(db), std::move(assignment)};
 }
 
@@ -56,6 +71,17 @@ struct AcousticsArgs {
 };
 
 void runAcoustics(const AcousticsArgs& args) {
+  std::vector<PathArgument> inputs = materialInputs(args.materials);
+  inputs.push_back({"<map>", args.map_path});
+  std::vector<PathArgument> outputs = {{"--report", args.report_path}, {"--mesh", args.mesh_path}};
+  if (const std::filesystem::path mesh(args.mesh_path); mesh.extension() == ".obj") {
+    // writeObj's companions (mesh_export.hpp).
+    outputs.push_back(
+        {"the .mtl of --mesh", std::filesystem::path(mesh).replace_extension(".mtl")});
+    outputs.push_back({"the .materials.json of --mesh",
+                       std::filesystem::path(mesh).replace_extension(".materials.json")});
+  }
+  orFail(checkOutputsSpareInputs(inputs, outputs));
   const auto [db, assignment] = loadMaterials(args.materials);
   const map::VoxelMap m = orFail(map::loadMap(args.map_path));
   acoustics::RoomAcousticsOptions o;
@@ -90,6 +116,9 @@ struct VoxelizeArgs {
 };
 
 void runVoxelize(const VoxelizeArgs& args) {
+  std::vector<PathArgument> inputs = materialInputs(args.materials);
+  inputs.push_back({"<mesh>", args.mesh_path});
+  orFail(checkOutputsSpareInputs(inputs, {{"-o", args.output}}));
   const auto [db, assignment] = loadMaterials(args.materials);
   const auto mesh = orFail(exporting::readMesh(args.mesh_path));
   exporting::VoxelizeOptions o;

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "sonomap/core/atomic_file.hpp"
 #include "sonomap/perception/dense_crf.hpp"
 #include "sonomap/perception/label_image.hpp"
 
@@ -31,6 +32,9 @@ void runCrf(const CrfArgs& args) {
     fail(makeError("--labels {}: must be between 1 and 255", args.labels));
   }
   if (args.iterations < 0) fail(makeError("--iterations {}: must be >= 0", args.iterations));
+  orFail(checkOutputsSpareInputs({{"--image", args.image}, {"--unary", args.unary}},
+                                 {{"-o", args.output}}));
+  orFail(checkRegularFileForReading(args.image));
   const Image<Rgb8> image = orFail(perception::readColorImage(args.image));
   const std::vector<float> unary =
       orFail(perception::readUnaryFile(args.unary, image.width(), image.height(), args.labels));

@@ -116,6 +116,13 @@ void runRender(const RenderArgs& args) {
   }
   if (!args.eye.empty() && !args.view.empty())
     fail(makeError("--view and --eye/--target exclude each other"));
+  const auto imagePath = [&](bool is_color) {
+    return fs::path(args.output_dir) / (args.prefix + (is_color ? "_color.png" : "_material.png"));
+  };
+  std::vector<PathArgument> outputs;
+  if (args.mode != "material") outputs.push_back({"the color image of -o", imagePath(true)});
+  if (args.mode != "color") outputs.push_back({"the material image of -o", imagePath(false)});
+  orFail(checkOutputsSpareInputs({{"<map>", args.map_path}}, outputs));
   const map::VoxelMap m = orFail(map::loadMap(args.map_path));
   if (!m.occupiedBounds())
     fail(makeError("{}: the map has no occupied voxels to render", args.map_path));
@@ -182,8 +189,7 @@ void runRender(const RenderArgs& args) {
     // Timed render alone (the figure adds legend and caption).
     const auto timed = orFail(render::renderMapView(m, camera, view));
     const Image<Rgb8> image = orFail(render::renderMapFigure(m, camera, figure));
-    const fs::path path =
-        fs::path(args.output_dir) / (args.prefix + (is_color ? "_color.png" : "_material.png"));
+    const fs::path path = imagePath(is_color);
     orFail(render::writePng(image, path));
     std::printf("wrote %s: %zu voxels drawn (%zu hidden), %zu faces, %.0f ms\n",
                 path.string().c_str(), timed.stats.drawn_voxels, timed.stats.hidden_voxels,

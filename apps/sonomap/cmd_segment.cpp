@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "sonomap/core/atomic_file.hpp"
 #include "sonomap/core/category.hpp"
 #include "sonomap/perception/category_segmentation.hpp"
 #include "sonomap/perception/crf_refinement.hpp"
@@ -49,8 +50,15 @@ double msSince(Clock::time_point start) {
 
 void runSegment(const SegmentArgs& args) {
   if (args.threads < 1) fail(makeError("--threads {}: must be at least 1", args.threads));
+  const fs::path output(args.output);
+  const fs::path overlay = overlayPath(output);
+  std::error_code ec;
+  const fs::path model_file = fs::exists(args.model, ec) ? fs::path(args.model) : fs::path();
+  orFail(checkOutputsSpareInputs({{"<image>", args.image}, {"--model", model_file}},
+                                 {{"-o", output}, {"the overlay of -o", overlay}}));
   // The input first: a missing or broken image is reported as such whether or not a model is
   // installed.
+  orFail(checkRegularFileForReading(args.image));
   const Image<Rgb8> image = orFail(perception::readColorImage(args.image));
   std::vector<fs::path> dirs(args.model_dirs.begin(), args.model_dirs.end());
   dirs.push_back(userModelsDir());
@@ -81,9 +89,7 @@ void runSegment(const SegmentArgs& args) {
     crf_ms = msSince(start);
   }
 
-  const fs::path output(args.output);
   orFail(perception::writeLabelPng(output, seg.labels));
-  const fs::path overlay = overlayPath(output);
   orFail(perception::writeColorPng(overlay, perception::renderCategoryOverlay(image, seg.labels)));
 
   std::array<std::size_t, kNumCategories + 1> counts{};

@@ -25,6 +25,48 @@ std::string cpuModelName() {
   return "unknown";
 }
 
+namespace {
+std::filesystem::path normalizedPath(const std::filesystem::path& p) {
+  std::error_code ec;
+  std::filesystem::path normal = std::filesystem::weakly_canonical(p, ec);
+  if (ec) normal = std::filesystem::absolute(p, ec);
+  return normal.lexically_normal();
+}
+}  // namespace
+
+bool sameFile(const std::filesystem::path& a, const std::filesystem::path& b) {
+  std::error_code ec;
+  if (std::filesystem::exists(a, ec) && std::filesystem::exists(b, ec)) {
+    const bool same = std::filesystem::equivalent(a, b, ec);
+    if (!ec) return same;
+  }
+  return normalizedPath(a) == normalizedPath(b);
+}
+
+Status checkOutputsSpareInputs(const std::vector<PathArgument>& inputs,
+                               const std::vector<PathArgument>& outputs) {
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const PathArgument& out = outputs[i];
+    std::error_code ec;
+    if (out.path.empty() || std::filesystem::is_character_file(out.path, ec)) continue;
+    for (const PathArgument& in : inputs) {
+      if (!in.path.empty() && sameFile(out.path, in.path)) {
+        return makeError(
+            "{} {} is the same file as the input {} {}: refusing to overwrite an input", out.option,
+            out.path.string(), in.option, in.path.string());
+      }
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (!outputs[j].path.empty() && sameFile(out.path, outputs[j].path)) {
+        return makeError("{} {} is the same file as {} {}: refusing to write one over the other",
+                         out.option, out.path.string(), outputs[j].option,
+                         outputs[j].path.string());
+      }
+    }
+  }
+  return {};
+}
+
 void fail(const Error& error) {
   std::fprintf(stderr, "sonomap: error: %s\n", error.message.c_str());
   throw CLI::RuntimeError(1);

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -23,6 +24,24 @@ T orFail(Expected<T> expected) {
 inline void orFail(const Status& status) {
   if (!status) fail(status.error());
 }
+
+/// A file a command reads or writes, with the option (or argument, as `<map>`) that named it.
+struct PathArgument {
+  std::string option;
+  std::filesystem::path path;
+};
+
+/// True when `a` and `b` name the same file: std::filesystem::equivalent when both exist
+/// (symbolic and hard links, `./` spellings), else the same normalized absolute path.
+[[nodiscard]] bool sameFile(const std::filesystem::path& a, const std::filesystem::path& b);
+
+/// Refuses, before any work, an output that would overwrite an input or another output:
+/// "--report out/map.smap is the same file as the input <map> out/map.smap: refusing to
+/// overwrite an input". Inputs and outputs with an empty path (options not given) are skipped, and
+/// so are outputs that are character devices (/dev/null, /dev/stdout): writing them destroys
+/// nothing.
+[[nodiscard]] Status checkOutputsSpareInputs(const std::vector<PathArgument>& inputs,
+                                             const std::vector<PathArgument>& outputs);
 
 /// Parses "A:B" (A inclusive, B exclusive; either side may be empty) into [first, last).
 using FrameRange = pipeline::FrameRange;

@@ -6,7 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
-#include <sstream>
+#include <new>
 #include <system_error>
 
 #include "crc32.hpp"
@@ -81,6 +81,16 @@ bool getMask(Reader& r, BlockMask& m, const char* field) {
   return true;
 }
 
+/// The file's first bytes (the whole file, or at least its first 8).
+Status checkMagic(std::string_view first_bytes, const std::string& what) {
+  if (first_bytes.empty()) return makeError("{}: file is empty (0 bytes; not a map file)", what);
+  if (first_bytes.size() < sizeof(kMagic) ||
+      std::memcmp(first_bytes.data(), kMagic, sizeof(kMagic)) != 0) {
+    return makeError("{}: not a sonomap map file (bad magic at byte 0)", what);
+  }
+  return {};
+}
+
 }  // namespace
 
 std::string serializeMap(const VoxelMap& map) {
@@ -129,10 +139,7 @@ std::string serializeMap(const VoxelMap& map) {
 
 Expected<VoxelMap> deserializeMap(std::string_view bytes, const std::string& what) {
   Reader r(bytes, what);
-  if (bytes.empty()) return makeError("{}: file is empty (0 bytes; not a map file)", what);
-  if (bytes.size() < sizeof(kMagic) || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
-    return makeError("{}: not a sonomap map file (bad magic at byte 0)", what);
-  }
+  if (Status s = checkMagic(bytes, what); !s) return s.error();
   r.skip(sizeof(kMagic), "magic");
   std::uint32_t version = 0, header_bytes = 0;
   if (!r.get(version, "version")) return r.error();
@@ -260,16 +267,43 @@ Status saveMap(const VoxelMap& map, const std::filesystem::path& path) {
 }
 
 Expected<VoxelMap> loadMap(const std::filesystem::path& path) {
+  const std::string what = path.string();
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    return makeError("{}: is a folder, not a map file", path.string());
+  const std::filesystem::file_status status = std::filesystem::status(path, ec);
+  if (std::filesystem::is_directory(status)) {
+    return makeError("{}: is a folder, not a map file", what);
+  }
+  if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status)) {
+    // A device or FIFO: /dev/zero would be read forever, a FIFO blocks the open.
+    return makeError("{}: not a regular file ({}), not a map file", what,
+                     fileTypeName(status.type()));
   }
   std::ifstream in(path, std::ios::binary);
-  if (!in) return makeError("{}: cannot open map file", path.string());
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) return makeError("{}: read error", path.string());
-  return deserializeMap(buffer.view(), path.string());
+  if (!in) return makeError("{}: cannot open map file", what);
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return makeError("{}: cannot get the file size: {}", what, ec.message());
+  // The magic first: a large file of another kind is rejected without reading it.
+  std::string bytes(static_cast<std::size_t>(std::min<std::uintmax_t>(size, sizeof(kMagic))), '\0');
+  if (!in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) {
+    return makeError("{}: read error at byte 0", what);
+  }
+  if (Status s = checkMagic(bytes, what); !s) return s.error();
+  if (size > std::numeric_limits<std::size_t>::max() || size > bytes.max_size()) {
+    return makeError("{}: {} bytes are more than this machine can hold", what, size);
+  }
+  try {
+    bytes.resize(static_cast<std::size_t>(size));
+  } catch (const std::bad_alloc&) {
+    return makeError("{}: {} bytes are more than this machine can hold", what, size);
+  }
+  const std::streamsize rest = static_cast<std::streamsize>(size - sizeof(kMagic));
+  if (!in.read(bytes.data() + sizeof(kMagic), rest)) {
+    return makeError("{}: read error at byte {} (the file has {} bytes)", what,
+                     static_cast<std::uintmax_t>(sizeof(kMagic)) +
+                         static_cast<std::uintmax_t>(std::max<std::streamsize>(in.gcount(), 0)),
+                     size);
+  }
+  return deserializeMap(bytes, what);
 }
 
 }  // namespace sonomap::map

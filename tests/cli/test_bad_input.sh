@@ -167,6 +167,66 @@ blocks=$(od -An -t u8 -j 64 -N 8 good.smap | tr -d ' ')
 expect_error "truncated payload" "sonomap: error: cut.smap: truncated or corrupt: the header announces $blocks blocks, more than the file's 100 bytes can hold" info cut.smap
 head -c $((size - 4)) good.smap >cut_end.smap
 expect_error "truncated end marker" "sonomap: error: cut_end.smap: truncated at byte $((size - 4)) (reading end marker; file has $((size - 4)) bytes)" info cut_end.smap
+# Devices, FIFOs and huge files are refused before anything is read (under `timeout`: the old
+# reader read /dev/zero forever and blocked in the FIFO's open).
+timed_error() {  # timed_error <description> <exact stderr line> <command args...>, at most 20 s
+  local real=$bin
+  bin=timeout
+  expect_error "$1" "$2" 20 "$real" "${@:3}"
+  bin=$real
+}
+timed_error "/dev/zero as map file" "sonomap: error: /dev/zero: not a regular file (a character device), not a map file" info /dev/zero
+mkfifo fifo.smap
+timed_error "FIFO as map file" "sonomap: error: fifo.smap: not a regular file (a FIFO), not a map file" info fifo.smap
+timed_error "FIFO as map file (acoustics)" "sonomap: error: fifo.smap: not a regular file (a FIFO), not a map file" acoustics fifo.smap
+truncate -s 5G huge.smap  # sparse: takes no disk space
+timed_error "5 GiB file of zeros as map file" "sonomap: error: huge.smap: not a sonomap map file (bad magic at byte 0)" info huge.smap
+timed_error "/dev/zero as material database" "sonomap: error: /dev/zero: not a regular file (a character device)" acoustics good.smap --materials /dev/zero
+timed_error "FIFO as material assignment" "sonomap: error: fifo.smap: not a regular file (a FIFO)" acoustics good.smap --assignment fifo.smap
+expect_error "folder as material database" "sonomap: error: s: is a directory" acoustics good.smap --materials s
+
+# An output that names an input is refused before any work, and the input is left as it was.
+keep_intact() {  # keep_intact <description> <file> <exact stderr line> <command args...>
+  local what=$1 file=$2
+  shift 2
+  cp "$file" before.bak
+  expect_error "$what" "$@"
+  if cmp -s "$file" before.bak; then ok "$what: input unchanged"; else fail "$what: input unchanged"; fi
+}
+mkdir -p out2
+cp good.smap out2/map.smap
+keep_intact "--report over the map" out2/map.smap "sonomap: error: --report out2/map.smap is the same file as the input <map> out2/map.smap: refusing to overwrite an input" acoustics --unknown-material concrete out2/map.smap --report out2/map.smap
+keep_intact "--report over the map (./ spelling)" out2/map.smap "sonomap: error: --report ./out2/../out2/map.smap is the same file as the input <map> out2/map.smap: refusing to overwrite an input" acoustics --unknown-material concrete out2/map.smap --report ./out2/../out2/map.smap
+ln -sf map.smap out2/link.json
+keep_intact "--report over the map (symlink)" out2/map.smap "sonomap: error: --report out2/link.json is the same file as the input <map> out2/map.smap: refusing to overwrite an input" acoustics --unknown-material concrete out2/map.smap --report out2/link.json
+ln -f out2/map.smap out2/hard.smap
+keep_intact "--report over the map (hard link)" out2/map.smap "sonomap: error: --report out2/map.smap is the same file as the input <map> out2/hard.smap: refusing to overwrite an input" acoustics --unknown-material concrete out2/hard.smap --report out2/map.smap
+expect_error "--report and --mesh the same file" "sonomap: error: --mesh r.json is the same file as --report r.json: refusing to write one over the other" acoustics good.smap --report r.json --mesh r.json
+cp good.smap m_color.png
+keep_intact "render image over the map" m_color.png "sonomap: error: the color image of -o ./m_color.png is the same file as the input <map> m_color.png: refusing to overwrite an input" render m_color.png -o . --prefix m
+
+# Outputs that are not regular files keep what they are: a device is written through, a FIFO feeds
+# its reader, a symbolic link stays a link and its target gets the content.
+if mknod nul c 1 3 2>/dev/null; then
+  if "$bin" acoustics good.smap --unknown-material concrete --report nul >/dev/null 2>&1 && [ -c nul ]; then
+    ok "--report to a null device keeps the device"
+  else
+    fail "--report to a null device keeps the device"
+  fi
+else
+  echo "skip null device check: mknod needs root"
+fi
+mkfifo report.fifo
+timeout 20 cat report.fifo >from_fifo.json &
+reader=$!
+timeout 20 "$bin" acoustics good.smap --unknown-material concrete --report report.fifo >/dev/null 2>&1
+wait $reader
+if [ -p report.fifo ] && grep -q '"rt60' from_fifo.json; then ok "--report to a FIFO feeds its reader"; else fail "--report to a FIFO feeds its reader"; fi
+printf 'old' >real.json
+ln -sf real.json report_link.json
+"$bin" acoustics good.smap --unknown-material concrete --report report_link.json >/dev/null 2>&1
+if [ -L report_link.json ] && grep -q '"rt60' real.json; then ok "--report to a symlink keeps the link"; else fail "--report to a symlink keeps the link"; fi
+expect_error "--report to a folder" "sonomap: error: s: is a directory, cannot write a file in its place" acoustics good.smap --unknown-material concrete --report s
 
 # --- meshes (voxelize) ---------------------------------------------------------------------------
 printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl concrete\nf 1 2 4\n' >range.obj
@@ -182,6 +242,10 @@ printf 'ply\nformat ascii 1.0\nelement vertex 1000000000\nproperty float x\nprop
 expect_error "PLY count beyond the file" "sonomap: error: count.ply: line 9: the file is truncated (expected more element data)" voxelize count.ply -o v.smap
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n' >noend.ply
 expect_error "PLY without end_header" "sonomap: error: noend.ply: the header has no end_header line" voxelize noend.ply -o v.smap
+printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nusemtl concrete\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n' >tet.obj
+keep_intact "voxelize -o over the mesh" tet.obj "sonomap: error: -o tet.obj is the same file as the input <mesh> tet.obj: refusing to overwrite an input" voxelize tet.obj -o tet.obj
+printf '{}' >db.json  # checked before it is read
+keep_intact "voxelize -o over the material database" db.json "sonomap: error: -o ./db.json is the same file as the input --materials db.json: refusing to overwrite an input" voxelize tet.obj --materials db.json -o ./db.json
 
 # --- images and models (segment) -----------------------------------------------------------------
 expect_error "missing image" "sonomap: error: nope.png: image file not found" segment nope.png -o l.png
@@ -189,6 +253,15 @@ printf 'garbage' >g.png
 expect_error "corrupt image" "sonomap: error: g.png: not an image OpenCV can decode" segment g.png -o l.png
 png ok.png 16 12 8 3 100  # a valid image, so the model is what fails
 expect_error "missing model file" "sonomap: error: /nonexistent/x.onnx: model file not found" segment ok.png -o l.png --model /nonexistent/x.onnx
+expect_error "folder as image" "sonomap: error: s: is a directory" segment s -o l.png
+timed_error "FIFO as image" "sonomap: error: fifo.smap: not a regular file (a FIFO)" segment fifo.smap -o l.png
+keep_intact "segment -o over the image" ok.png "sonomap: error: -o ok.png is the same file as the input <image> ok.png: refusing to overwrite an input" segment ok.png -o ok.png
+cp ok.png ok_overlay.png
+keep_intact "segment overlay over the image" ok_overlay.png "sonomap: error: the overlay of -o ok_overlay.png is the same file as the input <image> ok_overlay.png: refusing to overwrite an input" segment ok_overlay.png -o ok.png
+head -c $((16 * 12 * 2 * 4)) /dev/zero >u.bin
+keep_intact "crf -o over the image" ok.png "sonomap: error: -o ok.png is the same file as the input --image ok.png: refusing to overwrite an input" crf --image ok.png --unary u.bin --labels 2 -o ok.png
+keep_intact "crf -o over the unary" u.bin "sonomap: error: -o u.bin is the same file as the input --unary u.bin: refusing to overwrite an input" crf --image ok.png --unary u.bin --labels 2 -o u.bin
+if "$bin" crf --image ok.png --unary u.bin --labels 2 -o crf.png >/dev/null 2>&1 && is_png crf.png; then ok "crf to another file still works"; else fail "crf to another file still works"; fi
 mkdir -p md
 printf '{"sonomap_model_manifest": 1, "name": "noinput", "file": "x.onnx", "output": {"kind": "labels", "num_classes": 32, "label_set": "ade20k"}}' >md/noinput.json
 expect_error "manifest without input" "sonomap: error: md/noinput.json: missing object \"input\"" segment ok.png -o l.png --model md/noinput.json

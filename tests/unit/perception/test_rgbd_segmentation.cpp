@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "sonomap/perception/dense_crf.hpp"
+#include "sonomap/perception/geometric_prior.hpp"
 #include "sonomap/perception/hole_filling.hpp"
 #include "sonomap/perception/rgbd_segmentation.hpp"
 
@@ -229,6 +230,68 @@ TEST(DenseCrfPosition, LabelsStopAtDepthEdges) {
   EXPECT_NE(wrong.error().message.find("position values"), std::string::npos);
   depth.position_sxyz_m = -1.0f;
   EXPECT_FALSE(runDenseCrf(image, unary, labels, depth, positions));
+}
+
+}  // namespace
+}  // namespace sonomap::perception
+
+namespace sonomap::perception {
+namespace {
+
+TEST(GeometricPrior, WallsVerticalFloorsHorizontal) {
+  // A level camera 1 m above a floor, facing a wall 3 m away: depth per pixel from the two
+  // planes. The network (probabilities below) says "ceiling" everywhere; the prior must turn the
+  // wall into wall and the floor into floor, and leave a pixel without depth alone.
+  const int w = 160, h = 120;
+  PinholeIntrinsics K;
+  K.width_px = w;
+  K.height_px = h;
+  K.fx_px = K.fy_px = 100.0;
+  K.cx_px = 79.5;
+  K.cy_px = 59.5;
+  Image<float> depth(w, h, 3.0f);
+  for (int y = 0; y < h; ++y) {
+    const double dy = (y - K.cy_px) / K.fy_px;  // ray direction y per unit z
+    if (dy > 1.0 / 3.0) {
+      for (int x = 0; x < w; ++x) depth(x, y) = static_cast<float>(1.0 / dy);  // floor y = 1 m
+    }
+  }
+  depth(5, 5) = 0.0f;
+  const Image<Eigen::Vector3f> normals = depthNormals(depth, K);
+  EXPECT_NEAR(normals(80, 30).z(), -1.0f, 1e-3f);  // the wall faces the camera
+  EXPECT_NEAR(normals(80, 105).y(), -1.0f, 1e-3f);  // the floor faces up (-y)
+  EXPECT_TRUE(normals(5, 5).isZero());             // no depth, no normal
+  EXPECT_TRUE(normals(0, 10).isZero());            // the border has no neighbours
+
+  CategorySegmentation seg;
+  seg.width_px = w;
+  seg.height_px = h;
+  seg.probabilities.assign(static_cast<std::size_t>(kNumCategoryPlanes) * w * h, 0.0f);
+  const std::size_t plane = static_cast<std::size_t>(w) * h;
+  for (std::size_t i = 0; i < plane; ++i) {
+    seg.probabilities[2 * plane + i] = 0.5f;  // ceiling
+    seg.probabilities[0 * plane + i] = 0.3f;  // wall
+    seg.probabilities[1 * plane + i] = 0.2f;  // floor
+  }
+  updateLabelsFromProbabilities(seg);
+  const int changed = applyGeometricPrior(seg, depth, K, -Eigen::Vector3f::UnitY());
+  EXPECT_GT(changed, w * h / 2);  // every pixel with a normal
+  EXPECT_EQ(seg.labels(80, 30), 0);  // wall
+  EXPECT_EQ(seg.labels(80, 105), 1);  // floor
+  EXPECT_EQ(seg.labels(5, 5), 2);    // no depth: the network's label
+  float sum = 0.0f;
+  for (int k = 0; k < kNumCategoryPlanes; ++k) sum += seg.probability(k, 80, 30);
+  EXPECT_NEAR(sum, 1.0f, 1e-5f);
+  // A camera looking straight down (up = -z of the camera): the wall in front is now
+  // "horizontal" in its frame, so ceiling/floor stay possible there and walls are penalised.
+  CategorySegmentation down = seg;
+  for (std::size_t i = 0; i < plane; ++i) {
+    down.probabilities[2 * plane + i] = 0.5f;
+    down.probabilities[0 * plane + i] = 0.3f;
+    down.probabilities[1 * plane + i] = 0.2f;
+  }
+  applyGeometricPrior(down, depth, K, -Eigen::Vector3f::UnitZ());
+  EXPECT_EQ(down.labels(80, 30), 1);  // facing "down" toward the camera: floor, not ceiling
 }
 
 }  // namespace
