@@ -4,6 +4,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <map>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
@@ -97,8 +98,13 @@ Status readSection(const YAML::Node& node, std::string_view section,
   if (!node.IsMap()) {
     return makeError("{}: '{}' must be a map of keys", where(source, node.Mark()), section);
   }
+  std::map<std::string, int> seen_line;  // a repeated key would silently override the first
   for (const auto& entry : node) {
     const auto key = entry.first.as<std::string>();
+    if (const auto [it, fresh] = seen_line.emplace(key, entry.first.Mark().line + 1); !fresh) {
+      return makeError("{}: key '{}.{}' is given twice (first on line {})",
+                       where(source, entry.first.Mark()), section, key, it->second);
+    }
     const Field* field = nullptr;
     for (const Field& f : fields) {
       if (f.key == key) field = &f;
@@ -334,8 +340,13 @@ Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string
       {"checkpoint", {{"every_frames", integer(c.checkpoint.every_frames)}}},
   };
   try {
+    std::map<std::string, int> seen_line;
     for (const auto& entry : root) {
       const auto name = entry.first.as<std::string>();
+      if (const auto [it, fresh] = seen_line.emplace(name, entry.first.Mark().line + 1); !fresh) {
+        return makeError("{}: section '{}' is given twice (first on line {})",
+                         where(source_name, entry.first.Mark()), name, it->second);
+      }
       const std::vector<Field>* fields = nullptr;
       for (const auto& [section, section_fields] : sections) {
         if (section == name) fields = &section_fields;

@@ -141,6 +141,16 @@ TEST(MapConfig, YamlRoundTripIsExact) {
   EXPECT_EQ(back->input.frames, "5:");
 }
 
+TEST(MapConfig, RepeatedKeysAndSectionsAreErrors) {
+  // The last value used to win silently (0.5 m instead of 0.05 m).
+  std::string e = errorOf("map:\n  resolution_m: 0.05\n  resolution_m: 0.5\n");
+  EXPECT_NE(e.find("test.yaml:3:3"), std::string::npos) << e;
+  EXPECT_NE(e.find("key 'map.resolution_m' is given twice (first on line 2)"), std::string::npos)
+      << e;
+  e = errorOf("map:\n  threads: 1\ninput:\n  stride_px: 2\nmap:\n  threads: 2\n");
+  EXPECT_NE(e.find("section 'map' is given twice (first on line 1)"), std::string::npos) << e;
+}
+
 TEST(MapConfig, UnknownKeyNamesLineAndKnownKeys) {
   const std::string e = errorOf("map:\n  resolution_m: 0.05\n  resolutoin: 0.1\n");
   EXPECT_NE(e.find("test.yaml:3:3"), std::string::npos) << e;
