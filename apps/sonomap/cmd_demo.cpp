@@ -69,6 +69,11 @@ acoustics::ReverberationResult groundTruthReverberation(
 void runDemo(const DemoArgs& args) {
   if (args.frames < 1) fail(makeError("--frames {} must be >= 1", args.frames));
   if (args.stride_px < 1) fail(makeError("--stride {} must be >= 1", args.stride_px));
+  // The same range as `sonomap map --threads` (map.threads).
+  if (args.threads < 1 || args.threads > 256)
+    fail(makeError("--threads {} must be in [1, 256]", args.threads));
+  if (!std::isfinite(args.pitch_deg))
+    fail(makeError("--tilt {} must be a finite angle (degrees)", args.pitch_deg));
   map::MapOptions map_options;
   map_options.resolution_m = args.resolution_m;
   orFail(map_options.validate());

@@ -48,6 +48,11 @@ void printStage(const char* name, double total_s, std::size_t frames) {
 }
 
 void runMap(const MapArgs& args) {
+  if (args.resume && args.fresh) {
+    fail(makeError(
+        "--resume and --fresh exclude each other (--resume continues the interrupted run, "
+        "--fresh starts over)"));
+  }
   const fs::path dir = args.output_dir;
   std::optional<std::pair<pipeline::CheckpointInfo, map::VoxelMap>> checkpoint;
   if (args.resume) checkpoint = orFail(pipeline::readCheckpoint(dir));

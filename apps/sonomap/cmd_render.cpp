@@ -104,6 +104,7 @@ struct RenderArgs {
   bool no_shading = false;
   bool no_legend = false;
   std::string prefix = "map";
+  const CLI::Option* hide_above_option = nullptr;  // given? (the default NaN means "off")
 };
 
 void runRender(const RenderArgs& args) {
@@ -116,6 +117,15 @@ void runRender(const RenderArgs& args) {
   }
   if (!args.eye.empty() && !args.view.empty())
     fail(makeError("--view and --eye/--target exclude each other"));
+  if (args.hide_above_option != nullptr && args.hide_above_option->count() > 0 &&
+      !std::isfinite(args.hide_above_m)) {
+    fail(makeError("--hide-above {}: must be a finite height (m)", args.hide_above_m));
+  }
+  // The images go into -o: a prefix with a folder part could write anywhere.
+  if (args.prefix.find('/') != std::string::npos || args.prefix.find("..") != std::string::npos) {
+    fail(
+        makeError("--prefix '{}': must be a plain file-name prefix (no '/' or '..')", args.prefix));
+  }
   const auto imagePath = [&](bool is_color) {
     return fs::path(args.output_dir) / (args.prefix + (is_color ? "_color.png" : "_material.png"));
   };
@@ -210,7 +220,8 @@ struct RenderFramesArgs {
   bool lab = false;
   int crf_iterations = 5;
   std::string size = "320x240";  // projection image size (as `sonomap map`); "sensor": native
-  double max_depth_m = 0.0;
+  double max_depth_m = 0.0;      // not given: 4 m, 10 m for synthetic data
+  const CLI::Option* max_depth_option = nullptr;
   int cnn_threads = 2;
 };
 
@@ -242,6 +253,10 @@ perception::CategorySegmentation groundTruthSegmentation(const perception::Proje
 }
 
 void runRenderFrames(const RenderFramesArgs& args) {
+  if (args.max_depth_option != nullptr && args.max_depth_option->count() > 0 &&
+      !(std::isfinite(args.max_depth_m) && args.max_depth_m > 0.0)) {
+    fail(makeError("--max-depth {}: must be a finite depth > 0 (m)", args.max_depth_m));
+  }
   auto source = orFail(io::openDataset(args.dataset));
   std::vector<std::size_t> positions;
   for (const double v : orFail(parseNumbers("--frames", args.frames, ','))) {
@@ -291,7 +306,9 @@ void runRenderFrames(const RenderFramesArgs& args) {
     const Frame frame = orFail(source->read(position));
     io::CloudOptions cloud_options;
     cloud_options.max_depth_m =
-        args.max_depth_m > 0.0 ? args.max_depth_m : (synthetic ? 10.0 : 4.0);
+        args.max_depth_option != nullptr && args.max_depth_option->count() > 0
+            ? args.max_depth_m
+            : (synthetic ? 10.0 : 4.0);
     PointCloud cloud = orFail(io::depthToCloud(frame, cloud_options));
     perception::ProjectionOptions projection;
     if (size) {
@@ -368,8 +385,9 @@ void registerRenderCommands(CLI::App& app) {
   cmd->add_flag("--keep-ceiling", args->keep_ceiling,
                 "Draw ceiling voxels too (hidden by default to see into the room)");
   cmd->add_option("--hide", args->hide, "More categories not to draw, e.g. furniture,chair");
-  cmd->add_option("--hide-above", args->hide_above_m,
-                  "Do not draw voxels higher than this along the up direction (m)");
+  args->hide_above_option =
+      cmd->add_option("--hide-above", args->hide_above_m,
+                      "Do not draw voxels higher than this along the up direction (m)");
   cmd->add_flag("--no-shading", args->no_shading, "Flat colors (no Lambert shading)");
   cmd->add_flag("--no-legend", args->no_legend, "No material legend");
   cmd->add_option("--prefix", args->prefix,
@@ -400,8 +418,9 @@ void registerRenderCommands(CLI::App& app) {
   fcmd->add_option("--size", fargs->size,
                    "Projected image size WIDTHxHEIGHT, or sensor (the camera's own size)")
       ->capture_default_str();
-  fcmd->add_option("--max-depth", fargs->max_depth_m,
-                   "Drop depth above this (m; default 4, 10 for synthetic data)");
+  fargs->max_depth_option =
+      fcmd->add_option("--max-depth", fargs->max_depth_m,
+                       "Drop depth above this (m; default 4, 10 for synthetic data)");
   fcmd->add_option("--cnn-threads", fargs->cnn_threads, "OpenCV DNN threads")
       ->capture_default_str();
   fcmd->callback([fargs] { runRenderFrames(*fargs); });

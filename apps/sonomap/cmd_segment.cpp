@@ -1,7 +1,9 @@
 // `sonomap segment <image>`: ADE20K CNN -> 8 acoustic categories (-> dense CRF), written as an
 // 8-bit label PNG (value = category id, 255 unknown) and a colorized overlay with a legend.
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -50,7 +52,22 @@ double msSince(Clock::time_point start) {
 
 void runSegment(const SegmentArgs& args) {
   if (args.threads < 1) fail(makeError("--threads {}: must be at least 1", args.threads));
+  // CLI::Range lets NaN through (every comparison with it is false).
+  if (!(args.label_confidence >= 0.0f && args.label_confidence <= 1.0f)) {
+    fail(makeError("--label-confidence {}: must be in [0, 1]", args.label_confidence));
+  }
   const fs::path output(args.output);
+  // The labels are always PNG-encoded: another extension would name the file wrongly (and a
+  // lossy format could not hold category ids anyway).
+  std::string extension = output.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (extension != ".png") {
+    fail(makeError("-o {}: the label image is written as PNG; use a .png file name, not {}",
+                   args.output,
+                   extension.empty() ? std::string("one without an extension")
+                                     : "'" + output.extension().string() + "'"));
+  }
   const fs::path overlay = overlayPath(output);
   std::error_code ec;
   const fs::path model_file = fs::exists(args.model, ec) ? fs::path(args.model) : fs::path();

@@ -28,7 +28,13 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints its message (or the help / version text). A command's own exit code travels in
+    // CLI::RuntimeError (app::fail: 1; `models fetch`: the script's) and is kept; --help and
+    // --version exit 0; every parse error (unknown option, missing argument, bad value) exits 1,
+    // the documented code, not CLI11's own (105, 106, ...).
+    const int code = app.exit(e);
+    if (dynamic_cast<const CLI::RuntimeError*>(&e) != nullptr) return code;
+    return code == 0 ? 0 : 1;
   }
   return 0;
 }

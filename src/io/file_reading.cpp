@@ -97,6 +97,24 @@ Expected<Eigen::MatrixXd> parseMatrixText(std::string_view text, const std::stri
   return matrix;
 }
 
+namespace {
+
+/// Real cameras have focal lengths of tens to thousands of pixels; below 1 px or above 1e5 px the
+/// file holds something else (a K in metres or millimetres, a typo).
+constexpr double kMinFocalPx = 1.0;
+constexpr double kMaxFocalPx = 100000.0;
+
+Status checkFocalRange(const PinholeIntrinsics& K, const std::string& source) {
+  if (K.fx_px >= kMinFocalPx && K.fx_px <= kMaxFocalPx && K.fy_px >= kMinFocalPx &&
+      K.fy_px <= kMaxFocalPx) {
+    return {};
+  }
+  return makeError("{}: focal lengths must be in [{}, {}] px (fx={}, fy={}, cx={}, cy={})", source,
+                   kMinFocalPx, kMaxFocalPx, K.fx_px, K.fy_px, K.cx_px, K.cy_px);
+}
+
+}  // namespace
+
 Expected<PinholeIntrinsics> readIntrinsicsFile(const std::filesystem::path& path, int width_px,
                                                int height_px) {
   auto bytes = readFileBytes(path);
@@ -117,6 +135,7 @@ Expected<PinholeIntrinsics> parseIntrinsicsText(std::string_view text, const std
   }
   PinholeIntrinsics intrinsics{width_px, height_px, k(0, 0), k(1, 1), k(0, 2), k(1, 2)};
   if (Status valid = intrinsics.validate(source); !valid) return valid.error();
+  if (Status focal = checkFocalRange(intrinsics, source); !focal) return focal.error();
   return intrinsics;
 }
 
@@ -144,6 +163,7 @@ Expected<PinholeIntrinsics> parseCameraMatrixText(std::string_view text,
                      source, intrinsics.fx_px, intrinsics.fy_px, intrinsics.cx_px,
                      intrinsics.cy_px);
   }
+  if (Status focal = checkFocalRange(intrinsics, source); !focal) return focal.error();
   return intrinsics;
 }
 
@@ -154,6 +174,7 @@ Expected<PinholeIntrinsics> intrinsicsForImage(const PinholeIntrinsics& K, int w
   sized.width_px = width_px;
   sized.height_px = height_px;
   if (Status valid = sized.validate(intrinsics_source); !valid) return valid.error();
+  if (Status focal = checkFocalRange(sized, intrinsics_source); !focal) return focal.error();
   if (!(sized.cx_px >= 0.0 && sized.cx_px < width_px && sized.cy_px >= 0.0 &&
         sized.cy_px < height_px)) {
     return makeError(
@@ -161,6 +182,18 @@ Expected<PinholeIntrinsics> intrinsicsForImage(const PinholeIntrinsics& K, int w
         "size? camera-intrinsics.txt must hold the K for {}x{} images)",
         intrinsics_source, sized.cx_px, sized.cy_px, width_px, height_px, image_path.string(),
         width_px, height_px);
+  }
+  // Inside but far from the centre: typically a 640x480 K on 320x240 images (cx 318 is inside
+  // 320 columns). Real principal points are within a few percent of the centre.
+  if (std::abs(sized.cx_px - 0.5 * width_px) > 0.25 * width_px ||
+      std::abs(sized.cy_px - 0.5 * height_px) > 0.25 * height_px) {
+    return makeError(
+        "{}: principal point ({}, {}) is far from the centre of the {}x{} image {} (K: fx={}, "
+        "fy={}, cx={}, cy={}; expected |cx - {}| <= {} and |cy - {}| <= {}): the K probably "
+        "belongs to another image size; camera-intrinsics.txt must hold the K for {}x{} images",
+        intrinsics_source, sized.cx_px, sized.cy_px, width_px, height_px, image_path.string(),
+        sized.fx_px, sized.fy_px, sized.cx_px, sized.cy_px, 0.5 * width_px, 0.25 * width_px,
+        0.5 * height_px, 0.25 * height_px, width_px, height_px);
   }
   return sized;
 }
@@ -197,6 +230,68 @@ Expected<PngSize> readPngSize(const std::filesystem::path& path) {
   return PngSize{static_cast<int>(width), static_cast<int>(height)};
 }
 
+std::optional<PngSize> imageSizeFromHeader(const std::uint8_t* b, std::size_t n) {
+  const auto be16 = [&](std::size_t at) {
+    return static_cast<std::uint32_t>((std::uint32_t{b[at]} << 8) | b[at + 1]);
+  };
+  const auto be32 = [&](std::size_t at) { return (be16(at) << 16) | be16(at + 2); };
+  static constexpr std::uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
+  if (n >= 24 && std::equal(b, b + 8, kPngSignature)) {
+    if (b[12] != 'I' || b[13] != 'H' || b[14] != 'D' || b[15] != 'R') return std::nullopt;
+    const std::uint32_t w = be32(16);
+    const std::uint32_t h = be32(20);
+    if (w == 0 || h == 0 || w > 0x7FFFFFFFu || h > 0x7FFFFFFFu) return std::nullopt;
+    return PngSize{static_cast<int>(w), static_cast<int>(h)};
+  }
+  if (n >= 4 && b[0] == 0xFF && b[1] == 0xD8) {
+    // Walk the marker segments up to the frame header (SOF0..SOF15 except DHT C4, JPG C8, DAC CC).
+    std::size_t at = 2;
+    while (at + 1 < n) {
+      if (b[at] != 0xFF) return std::nullopt;
+      const std::uint8_t marker = b[at + 1];
+      if (marker == 0xFF) {  // fill byte
+        ++at;
+        continue;
+      }
+      at += 2;
+      if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD8)) continue;  // no length
+      if (marker == 0xD9 || marker == 0xDA) return std::nullopt;  // EOI / scan before a frame
+      if (at + 2 > n) return std::nullopt;
+      const std::uint32_t length = be16(at);
+      if (length < 2) return std::nullopt;
+      const bool sof =
+          marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+      if (sof) {
+        if (length < 7 || at + 7 > n) return std::nullopt;
+        const std::uint32_t h = be16(at + 3);
+        const std::uint32_t w = be16(at + 5);
+        if (w == 0 || h == 0) return std::nullopt;  // height 0 (DNL): libjpeg refuses it too
+        return PngSize{static_cast<int>(w), static_cast<int>(h)};
+      }
+      at += length;
+    }
+  }
+  return std::nullopt;
+}
+
+Status checkImageHeaderSize(const std::vector<std::uint8_t>& bytes,
+                            const std::filesystem::path& path, int max_side_px) {
+  const auto size = imageSizeFromHeader(bytes.data(), bytes.size());
+  if (!size) return {};
+  const std::int64_t pixels = std::int64_t{size->width_px} * size->height_px;
+  if (pixels > kMaxImagePixels) {
+    return makeError("{}: image is {}x{} ({:.1f} megapixels), above the limit of {} megapixels",
+                     path.string(), size->width_px, size->height_px,
+                     static_cast<double>(pixels) / 1e6, kMaxImagePixels / 1'000'000);
+  }
+  if (max_side_px > 0 && (size->width_px > max_side_px || size->height_px > max_side_px)) {
+    return makeError(
+        "{}: image is {}x{}, above the limit of {} pixels on a side for depth and color frames",
+        path.string(), size->width_px, size->height_px, max_side_px);
+  }
+  return {};
+}
+
 Expected<Image<Rgb8>> readColorImage(const std::filesystem::path& path) {
   auto bytes = readFileBytes(path);
   if (!bytes) return bytes.error();
@@ -204,6 +299,7 @@ Expected<Image<Rgb8>> readColorImage(const std::filesystem::path& path) {
   if (b.empty()) {
     return makeError("{}: file is empty", path.string());
   }
+  if (Status s = checkImageHeaderSize(b, path, kMaxFrameSidePx); !s) return s.error();
   if (b.size() >= 2 && b[0] == 0xFF && b[1] == 0xD8) {
     // JPEG: the end-of-image marker FF D9 must be near the end (trailing padding or metadata is
     // tolerated). Entropy-coded data never holds FF D9 (FF is stuffed), so a truncated file has
@@ -265,9 +361,9 @@ int bitsOf(int cv_depth) {
 }
 
 /// Reads and decodes a PNG as stored (cv::IMREAD_UNCHANGED). `kind` ("depth", "label") names it
-/// in messages and `expected` says which PNG is wanted.
+/// in messages and `expected` says which PNG is wanted; `max_side_px` as checkImageHeaderSize.
 Expected<cv::Mat> readPngUnchanged(const std::filesystem::path& path, const char* kind,
-                                   const char* expected) {
+                                   const char* expected, int max_side_px) {
   auto bytes = readFileBytes(path);
   if (!bytes) return bytes.error();
   const std::vector<std::uint8_t>& b = *bytes;
@@ -276,6 +372,7 @@ Expected<cv::Mat> readPngUnchanged(const std::filesystem::path& path, const char
     return makeError("{}: not a PNG file ({} bytes; {} must be a {} PNG)", path.string(), b.size(),
                      kind, expected);
   }
+  if (Status s = checkImageHeaderSize(b, path, max_side_px); !s) return s.error();
   cv::Mat decoded;
   try {
     decoded = cv::imdecode(
@@ -294,7 +391,7 @@ Expected<cv::Mat> readPngUnchanged(const std::filesystem::path& path, const char
 }  // namespace
 
 Expected<Image<std::uint8_t>> readLabelImage(const std::filesystem::path& path) {
-  auto decoded = readPngUnchanged(path, "label", "single-channel 8-bit");
+  auto decoded = readPngUnchanged(path, "label", "single-channel 8-bit", 0);
   if (!decoded) return decoded.error();
   const cv::Mat& m = *decoded;
   if (m.type() != CV_8UC1) {
@@ -312,7 +409,7 @@ Expected<Image<std::uint8_t>> readLabelImage(const std::filesystem::path& path) 
 
 Expected<Image<float>> readDepthImage(const std::filesystem::path& path, double metres_per_unit,
                                       const std::vector<std::uint16_t>& invalid_raw) {
-  auto png = readPngUnchanged(path, "depth", "16-bit");
+  auto png = readPngUnchanged(path, "depth", "16-bit", kMaxFrameSidePx);
   if (!png) return png.error();
   const cv::Mat& decoded = *png;
   if (decoded.type() != CV_16UC1) {

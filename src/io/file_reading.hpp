@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -47,17 +48,18 @@ namespace sonomap::io::detail {
 
 /// Reads a 3x3 camera matrix K without an image size: the result has width_px = height_px = 0
 /// (not valid yet; readers set the size from the images with intrinsicsForImage()). Checks the
-/// pinhole form and that fx, fy are finite and positive and cx, cy finite.
+/// pinhole form, that fx, fy are finite, positive and in [1, 100000] px, and cx, cy finite.
 [[nodiscard]] Expected<PinholeIntrinsics> readCameraMatrixFile(const std::filesystem::path& path);
 
 /// The same on text already in memory; `source` names it in errors.
 [[nodiscard]] Expected<PinholeIntrinsics> parseCameraMatrixText(std::string_view text,
                                                                 const std::string& source);
 
-/// `K` with the size of the image `image_path` (width_px x height_px), validated: validate()
-/// and the principal point inside [0, width) x [0, height). A principal point outside means the
-/// K is for another image size; the error names `intrinsics_source`, the principal point, the
-/// image size and the image file.
+/// `K` with the size of the image `image_path` (width_px x height_px), validated: validate(),
+/// focal lengths in [1, 100000] px, the principal point inside [0, width) x [0, height) and within
+/// a quarter of the size from the centre (|cx - w/2| <= w/4, |cy - h/2| <= h/4). A principal
+/// point outside or far off means the K is for another image size; the error names
+/// `intrinsics_source`, the K, the image size and the image file.
 [[nodiscard]] Expected<PinholeIntrinsics> intrinsicsForImage(
     const PinholeIntrinsics& K, int width_px, int height_px, const std::string& intrinsics_source,
     const std::filesystem::path& image_path);
@@ -69,19 +71,38 @@ struct PngSize {
 };
 [[nodiscard]] Expected<PngSize> readPngSize(const std::filesystem::path& path);
 
+/// Largest image any reader decodes: 64 megapixels (a 20000x20000 PNG of 1 MB would otherwise
+/// make the decoder allocate gigabytes before anything is checked).
+inline constexpr std::int64_t kMaxImagePixels = 64'000'000;
+/// Largest side of a depth or color frame (sensors are far below; 8192 is 8K video).
+inline constexpr int kMaxFrameSidePx = 8192;
+
+/// Width and height from the header of a PNG (IHDR) or JPEG (SOF0..SOF15 frame header) in memory,
+/// without decoding; nullopt for other formats or a header that cannot be read (the decoder then
+/// reports the file as corrupt).
+[[nodiscard]] std::optional<PngSize> imageSizeFromHeader(const std::uint8_t* bytes,
+                                                         std::size_t size);
+
+/// Refuses, before decoding, an image whose header announces more than kMaxImagePixels, or a side
+/// longer than `max_side_px` (0: no side limit): "<file>: image is WxH (N megapixels), above the
+/// limit of 64 megapixels".
+[[nodiscard]] Status checkImageHeaderSize(const std::vector<std::uint8_t>& bytes,
+                                          const std::filesystem::path& path, int max_side_px);
+
 /// Decodes an 8-bit color image (JPEG or PNG, gray or color) into RGB. A JPEG without its
-/// end-of-image marker is reported as truncated (libjpeg would silently return grey rows).
+/// end-of-image marker is reported as truncated (libjpeg would silently return grey rows). Images
+/// above kMaxImagePixels or kMaxFrameSidePx on a side are refused before decoding.
 [[nodiscard]] Expected<Image<Rgb8>> readColorImage(const std::filesystem::path& path);
 
 /// Decodes a single-channel 16-bit PNG and converts it to metres: depth = raw * metres_per_unit;
-/// raw 0 and the values in `invalid_raw` become 0 (invalid).
+/// raw 0 and the values in `invalid_raw` become 0 (invalid). Same size limits as readColorImage.
 [[nodiscard]] Expected<Image<float>> readDepthImage(const std::filesystem::path& path,
                                                     double metres_per_unit,
                                                     const std::vector<std::uint16_t>& invalid_raw);
 
 /// Decodes a single-channel 8-bit PNG of category ids (ground-truth labels). Only the format is
 /// checked here (not a PNG, truncated/corrupt, 16-bit or color are errors naming the file); the
-/// caller checks size and values.
+/// caller checks size and values. Images above kMaxImagePixels are refused before decoding.
 [[nodiscard]] Expected<Image<std::uint8_t>> readLabelImage(const std::filesystem::path& path);
 
 /// One line of a TUM rgb.txt / depth.txt list.

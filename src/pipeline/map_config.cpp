@@ -181,8 +181,15 @@ Expected<MeshFormat> parseMeshFormat(std::string_view text) {
 }
 
 Status MapConfig::validate() const {
+  // Every number must be finite first: NaN fails every comparison only by luck of the rule's
+  // spelling, and inf passes ">= 0" (flags such as --max-range nan reach here unparsed by YAML).
   const auto check = [](bool ok, std::string_view key, std::string_view rule, double value) {
+    if (!std::isfinite(value))
+      return requireRange(false, key, fmt::format("finite and {}", rule), value);
     return requireRange(ok, key, rule, value);
+  };
+  const auto finite = [](std::string_view key, double value) {
+    return requireRange(std::isfinite(value), key, "finite", value);
   };
   for (const Status& s : {
            check(input.stride_px >= 1, "input.stride_px (--stride)", ">= 1", input.stride_px),
@@ -192,6 +199,8 @@ Status MapConfig::validate() const {
                  "greater than input.min_depth_m", input.max_depth_m),
            check(map.resolution_m >= 1e-3 && map.resolution_m <= 10.0,
                  "map.resolution_m (--resolution)", "in [0.001, 10] m", map.resolution_m),
+           requireRange(std::isfinite(map.max_range_m), "map.max_range_m (--max-range)",
+                        "finite (<= 0: off)", map.max_range_m),
            check(map.threads >= 1 && map.threads <= 256, "map.threads (--threads)", "in [1, 256]",
                  map.threads),
            check(map.max_memory_mib >= 0.0, "map.max_memory_mib (--max-memory)",
@@ -238,6 +247,7 @@ Status MapConfig::validate() const {
                  "output.render_width_px", "in [16, 8192]", output.render_width_px),
            check(output.render_height_px >= 16 && output.render_height_px <= 8192,
                  "output.render_height_px", "in [16, 8192]", output.render_height_px),
+           finite("output.view_azimuth_deg", output.view_azimuth_deg),
            check(output.view_elevation_deg >= -90.0 && output.view_elevation_deg <= 90.0,
                  "output.view_elevation_deg", "in [-90, 90]", output.view_elevation_deg),
            check(checkpoint.every_frames >= 0, "checkpoint.every_frames (--checkpoint-every)",
@@ -257,6 +267,11 @@ Status MapConfig::validate() const {
           "map.extent_m: expected 6 numbers [min_x, min_y, min_z, max_x, max_y, "
           "max_z], got {}",
           map.extent_m.size());
+    }
+    for (std::size_t i = 0; i < 6; ++i) {
+      if (!std::isfinite(map.extent_m[i])) {
+        return makeError("map.extent_m: value {} ({} of 6) is not finite", map.extent_m[i], i + 1);
+      }
     }
     for (int i = 0; i < 3; ++i) {
       if (!(map.extent_m[static_cast<std::size_t>(i)] <

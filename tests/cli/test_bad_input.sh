@@ -291,4 +291,79 @@ else
   echo "skip model checks: $real not found"
 fi
 
+# --- option values and combinations (issue 17) --------------------------------------------------
+# CLI11's own parse errors keep its message but exit 1 (they used to exit 105, 106, ...).
+"$bin" map --no-such-flag >/dev/null 2>&1
+rc=$?
+if [ $rc -eq 1 ]; then ok "map --no-such-flag exits 1"; else fail "map --no-such-flag exits 1 (exit $rc)"; fi
+err=$("$bin" map s -o out --no-such-flag 2>&1 >/dev/null)
+rc=$?
+if [ $rc -eq 1 ] && grep -qxF -- "The following argument was not expected: --no-such-flag" <<<"$err"; then
+  ok "unknown option exits 1 with CLI11's message"
+else
+  fail "unknown option exits 1 with CLI11's message (exit $rc)"
+fi
+"$bin" demo --frames many >/dev/null 2>&1
+rc=$?
+if [ $rc -eq 1 ]; then ok "option value of the wrong type exits 1"; else fail "option value of the wrong type exits 1 (exit $rc)"; fi
+"$bin" render good.smap >/dev/null 2>&1
+rc=$?
+if [ $rc -eq 1 ]; then ok "missing required option exits 1"; else fail "missing required option exits 1 (exit $rc)"; fi
+if "$bin" --help >/dev/null 2>&1 && "$bin" map --help >/dev/null 2>&1 && "$bin" --version >/dev/null 2>&1; then
+  ok "--help and --version exit 0"
+else
+  fail "--help and --version exit 0"
+fi
+seven s 1500
+expect_error "--max-range nan" "sonomap: error: map.max_range_m (--max-range) = nan: must be finite (<= 0: off)" map s -o out --no-labels --max-range nan
+expect_error "--max-memory inf" "sonomap: error: map.max_memory_mib (--max-memory) = inf: must be finite and >= 0 (0: no limit)" map s -o out --no-labels --max-memory inf
+expect_error "--resume with --fresh" "sonomap: error: --resume and --fresh exclude each other (--resume continues the interrupted run, --fresh starts over)" map s -o out --no-labels --resume --fresh
+expect_error "render --hide-above nan" "sonomap: error: --hide-above nan: must be a finite height (m)" render good.smap -o rr --hide-above nan
+expect_error "render --prefix ../.." "sonomap: error: --prefix '../..': must be a plain file-name prefix (no '/' or '..')" render good.smap -o rr --prefix ../..
+expect_error "render --prefix with a folder" "sonomap: error: --prefix 'sub/map': must be a plain file-name prefix (no '/' or '..')" render good.smap -o rr --prefix sub/map
+expect_error "render-frames --max-depth -1" "sonomap: error: --max-depth -1: must be a finite depth > 0 (m)" render-frames s -o rf --ground-truth --max-depth -1
+expect_error "render-frames --max-depth nan" "sonomap: error: --max-depth nan: must be a finite depth > 0 (m)" render-frames s -o rf --ground-truth --max-depth nan
+expect_error "demo --threads 0" "sonomap: error: --threads 0 must be in [1, 256]" demo -o demo-out --threads 0
+expect_error "segment -o x.jpg" "sonomap: error: -o x.jpg: the label image is written as PNG; use a .png file name, not '.jpg'" segment ok.png -o x.jpg
+expect_error "segment --label-confidence nan" "sonomap: error: --label-confidence nan: must be in [0, 1]" segment ok.png -o l.png --label-confidence nan
+
+# --- decompression bombs and implausible intrinsics (issue 17) ------------------------------------
+# claim <path> <width> <height> <bits> <color type 0|2>: a PNG of ~70 bytes whose IHDR announces the
+# size, with a one-byte IDAT. Run under a 2 GB address-space limit: a reader that decodes first
+# would allocate 0.8-1.2 GB (20 GB through `segment` before) and fail or be killed.
+claim() {
+  python3 - "$@" <<'PY'
+import struct, sys, zlib
+path, w, h, bits, color = sys.argv[1], *map(int, sys.argv[2:])
+def chunk(t, d):
+    return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d))
+ihdr = struct.pack(">IIBBBBB", w, h, bits, color, 0, 0, 0)
+open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0")) + chunk(b"IEND", b""))
+PY
+}
+printf '#!/bin/sh\nulimit -v 2000000\nexec "$@"\n' >limited
+chmod +x limited
+limited_error() {  # limited_error <description> <exact stderr line> <command args...>, under 2 GB
+  local real=$bin
+  bin=$tmp/limited
+  expect_error "$1" "$2" "$real" "${@:3}"
+  bin=$real
+}
+claim bomb.png 20000 20000 8 2
+limited_error "20000x20000 PNG (segment)" "sonomap: error: bomb.png: image is 20000x20000 (400.0 megapixels), above the limit of 64 megapixels" segment bomb.png -o l.png
+limited_error "20000x20000 PNG (crf --image)" "sonomap: error: bomb.png: image is 20000x20000 (400.0 megapixels), above the limit of 64 megapixels" crf --image bomb.png --unary u.bin --labels 2 -o crf2.png
+seven s 1500
+claim s/frame-000000.depth.png 20000 20000 16 0
+limited_error "20000x20000 depth PNG" "sonomap: error: s/frame-000000.depth.png: image is 20000x20000 (400.0 megapixels), above the limit of 64 megapixels" map s -o out --no-labels
+seven s 1500
+claim s/frame-000000.color.jpg 20000 20000 8 2
+limited_error "20000x20000 color image" "sonomap: error: s/frame-000000.color.jpg: image is 20000x20000 (400.0 megapixels), above the limit of 64 megapixels" map s -o out --no-labels
+claim s/frame-000000.color.jpg 9000 10 8 2
+expect_error "color image 9000 px wide" "sonomap: error: s/frame-000000.color.jpg: image is 9000x10, above the limit of 8192 pixels on a side for depth and color frames" map s -o out --no-labels
+seven s 1500
+printf '0.5 0 32\n0 0.5 24\n0 0 1\n' >s/camera-intrinsics.txt
+expect_error "focal length below 1 px" "sonomap: error: s/camera-intrinsics.txt: focal lengths must be in [1, 100000] px (fx=0.5, fy=0.5, cx=32, cy=24)" map s -o out --no-labels
+printf '585 0 62\n0 585 46\n0 0 1\n' >s/camera-intrinsics.txt  # the K of 128x96 images
+expect_error "K of another image size" "sonomap: error: s/camera-intrinsics.txt: principal point (62, 46) is far from the centre of the 64x48 image s/frame-000000.depth.png (K: fx=585, fy=585, cx=62, cy=46; expected |cx - 32| <= 16 and |cy - 24| <= 12): the K probably belongs to another image size; camera-intrinsics.txt must hold the K for 64x48 images" map s -o out --no-labels
+
 summary "bad input"

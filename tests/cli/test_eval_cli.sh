@@ -2,7 +2,7 @@
 # Usage: test_eval_cli.sh <sonomap binary> <shared folder>
 # `sonomap eval labels` / `eval stability`: exact scores on the synthetic office (oracle and a known
 # corruption), errors for bad ground truth, and on the real NYUv2 dev frames (../shared): the
-# default map at least 82 % voxel accuracy and the CRF at least one point above no CRF.
+# default map at least 83 % voxel accuracy and mIoU 0.5 and the CRF at least one point above no CRF.
 set -u
 bin=$1
 shared=$2
@@ -90,7 +90,8 @@ if [ -d "$dev/train0" ] && "$bin" models list 2>/dev/null | grep -q "mosaic_r3";
   check "dev: exit 0" [ $? -eq 0 ]
   "$bin" eval labels "${frames[@]}" --max-depth 10 --score-as door=wall --no-crf >nocrf.txt 2>/dev/null
   echo "  dev voxel accuracy: $(json dev.txt 'round(100 * j["voxels"]["accuracy"], 2)') % (no CRF $(json nocrf.txt 'round(100 * j["voxels"]["accuracy"], 2)') %), mIoU $(json dev.txt 'round(j["voxels"]["mean_iou"], 3)')"
-  check "dev: voxel accuracy >= 82 %" [ "$(json dev.txt 'j["voxels"]["accuracy"] >= 0.82')" = "True" ]
+  check "dev: voxel accuracy >= 83 %" [ "$(json dev.txt 'j["voxels"]["accuracy"] >= 0.83')" = "True" ]
+  check "dev: voxel mIoU >= 0.5" [ "$(json dev.txt 'j["voxels"]["mean_iou"] >= 0.5')" = "True" ]
   check "dev: CRF >= no CRF + 1 point" [ "$(json dev.txt "j['voxels']['accuracy'] >= $(json nocrf.txt 'j["voxels"]["accuracy"]') + 0.01")" = "True" ]
   check "dev: points at least the network's pixels" [ "$(json dev.txt 'j["points"]["accuracy"] >= j["network_pixels"]["accuracy"]')" = "True" ]
 elif [ "${CI:-}" = "true" ]; then

@@ -14,15 +14,16 @@
 namespace sonomap::perception {
 
 struct GeometricPriorOptions {
-  /// |n . up| below this: a vertical surface (about 70 degrees or more from horizontal), which
-  /// cannot be floor or ceiling.
-  float vertical_max_cos = 0.34f;
+  /// |n . up| below this: a steep surface (more than 60 degrees from horizontal), which cannot be
+  /// floor or ceiling. A level floor seen by a camera tilted by t has |n . up| = cos t, so this
+  /// holds for tilts up to 60 degrees.
+  float vertical_max_cos = 0.5f;
   /// |n . up| above this: a horizontal surface (within about 20 degrees), which cannot be a wall,
   /// window or door, nor ceiling when it faces up or floor when it faces down.
   float horizontal_min_cos = 0.94f;
   /// Factor on the probability of a category the surface cannot be (then renormalized): soft, so
   /// that a very confident network still wins over a noisy normal.
-  float penalty = 0.05f;
+  float penalty = 0.02f;
   /// Normals from the points this many pixels left/right and above/below.
   int normal_step_px = 3;
   /// Neighbours farther apart in depth than this fraction of the depth lie across an edge: no

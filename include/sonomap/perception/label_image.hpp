@@ -10,7 +10,13 @@
 
 namespace sonomap::perception {
 
-/// Reads a color image (any format OpenCV imgcodecs reads) as RGB. Errors name the file.
+/// Largest image readColorImage decodes (64 megapixels): the size is read from the PNG (IHDR) or
+/// JPEG (frame header) header first, so a small file announcing 20000x20000 is refused before the
+/// decoder allocates gigabytes. Other formats rely on OpenCV's own limit (2^30 pixels).
+inline constexpr std::int64_t kMaxImagePixels = 64'000'000;
+
+/// Reads a color image (any format OpenCV imgcodecs reads) as RGB. Errors name the file; an image
+/// above kMaxImagePixels: "<file>: image is WxH (N megapixels), above the limit of 64 megapixels".
 [[nodiscard]] Expected<Image<Rgb8>> readColorImage(const std::filesystem::path& path);
 
 /// Writes an 8-bit single-channel PNG (value = category id, 255 unknown), atomically.

@@ -107,7 +107,11 @@ TEST(BadIntrinsics, SizeFromTheImage) {
   };
   EXPECT_EQ(error("585 0 320\n0 585 240\n0 0 1\n", 640, 480), "(accepted)");
   EXPECT_EQ(error("360.9 0 195.7\n0 361.4 139.5\n0 0 1\n", 384, 288), "(accepted)");
-  EXPECT_EQ(error("585 0 0\n0 585 0\n0 0 1\n", 1, 1), "(accepted)");
+  // (0, 0) is inside a 1x1 image but half a pixel off its centre (0.5, 0.5): more than a quarter.
+  EXPECT_EQ(
+      error("585 0 0\n0 585 0\n0 0 1\n", 1, 1).substr(0, 85),
+      "camera-intrinsics.txt: principal point (0, 0) is far from the centre of the 1x1 image");
+  EXPECT_EQ(error("585 0 0.25\n0 585 0.75\n0 0 1\n", 1, 1), "(accepted)");
   EXPECT_EQ(error("585 0 320\n0 585 240\n0 0 1\n", 320, 240),
             "camera-intrinsics.txt: principal point (320, 240) is outside the 320x240 image "
             "depth/1.png (the K is for another image size? camera-intrinsics.txt must hold the K "
@@ -125,6 +129,134 @@ TEST(BadIntrinsics, SizeFromTheImage) {
             "cx=320, cy=240)");
   EXPECT_EQ(error("585 0 320\n0 585 240\n0 0 1\n", 0, 480),
             "camera-intrinsics.txt: image size 0x480 is not positive");
+}
+
+TEST(BadIntrinsics, FocalLengthsOutsideOneToHundredThousandPixels) {
+  const auto error = [](std::string_view text, int width_px, int height_px) {
+    auto K = detail::parseCameraMatrixText(text, "camera-intrinsics.txt");
+    if (!K) return K.error().message;
+    auto sized =
+        detail::intrinsicsForImage(*K, width_px, height_px, "camera-intrinsics.txt", "depth/1.png");
+    return sized ? std::string("(accepted)") : sized.error().message;
+  };
+  EXPECT_EQ(error("0.5 0 320\n0 585 240\n0 0 1\n", 640, 480),
+            "camera-intrinsics.txt: focal lengths must be in [1, 100000] px (fx=0.5, fy=585, "
+            "cx=320, cy=240)");
+  EXPECT_EQ(error("585 0 320\n0 2e5 240\n0 0 1\n", 640, 480),
+            "camera-intrinsics.txt: focal lengths must be in [1, 100000] px (fx=585, fy=200000, "
+            "cx=320, cy=240)");
+  EXPECT_EQ(error("1 0 320\n0 100000 240\n0 0 1\n", 640, 480), "(accepted)");
+  // The sized reader (parseIntrinsicsText) checks the same, and intrinsicsForImage on its own.
+  auto K = detail::parseIntrinsicsText("0.001 0 320\n0 0.001 240\n0 0 1\n", "k.txt", 640, 480);
+  ASSERT_FALSE(K);
+  EXPECT_EQ(K.error().message,
+            "k.txt: focal lengths must be in [1, 100000] px (fx=0.001, fy=0.001, cx=320, cy=240)");
+  auto sized = detail::intrinsicsForImage(PinholeIntrinsics{0, 0, 1e6, 1e6, 320, 240}, 640, 480,
+                                          "k.txt", "d.png");
+  ASSERT_FALSE(sized);
+  EXPECT_EQ(sized.error().message.substr(0, 46), "k.txt: focal lengths must be in [1, 100000] px");
+}
+
+TEST(BadIntrinsics, PrincipalPointFarFromTheCentreMeansAnotherImageSize) {
+  // A 640x480 K (cx 318.6, inside 320 columns) on 320x240 images: the old reader took it and
+  // every point landed in the wrong place.
+  auto K = detail::parseCameraMatrixText("517.3 0 318.6\n0 516.5 255.3\n0 0 1\n",
+                                         "t/camera-intrinsics.txt");
+  ASSERT_TRUE(K) << K.error().message;
+  auto sized = detail::intrinsicsForImage(*K, 320, 240, "t/camera-intrinsics.txt", "t/depth/1.png");
+  ASSERT_FALSE(sized);
+  EXPECT_EQ(sized.error().message,
+            "t/camera-intrinsics.txt: principal point (318.6, 255.3) is outside the 320x240 image "
+            "t/depth/1.png (the K is for another image size? camera-intrinsics.txt must hold the "
+            "K for 320x240 images)");
+  K = detail::parseCameraMatrixText("517.3 0 300\n0 516.5 200\n0 0 1\n", "t/camera-intrinsics.txt");
+  ASSERT_TRUE(K);
+  sized = detail::intrinsicsForImage(*K, 320, 240, "t/camera-intrinsics.txt", "t/depth/1.png");
+  ASSERT_FALSE(sized);
+  EXPECT_EQ(sized.error().message,
+            "t/camera-intrinsics.txt: principal point (300, 200) is far from the centre of the "
+            "320x240 image t/depth/1.png (K: fx=517.3, fy=516.5, cx=300, cy=200; expected |cx - "
+            "160| <= 80 and |cy - 120| <= 60): the K probably belongs to another image size; "
+            "camera-intrinsics.txt must hold the K for 320x240 images");
+  // Only cy off (x fine): still refused; both within a quarter: accepted.
+  EXPECT_FALSE(detail::intrinsicsForImage(PinholeIntrinsics{0, 0, 500, 500, 320, 400}, 640, 480,
+                                          "k.txt", "d.png"));
+  EXPECT_TRUE(detail::intrinsicsForImage(PinholeIntrinsics{0, 0, 500, 500, 480, 120}, 640, 480,
+                                         "k.txt", "d.png"));
+  // The real datasets' K: NYUv2 dev (384x288), 7-Scenes and TUM (640x480).
+  EXPECT_TRUE(detail::intrinsicsForImage(PinholeIntrinsics{0, 0, 360.9, 361.4, 195.7, 139.5}, 384,
+                                         288, "k.txt", "d.png"));
+  EXPECT_TRUE(detail::intrinsicsForImage(PinholeIntrinsics{0, 0, 585, 585, 320, 240}, 640, 480,
+                                         "k.txt", "d.png"));
+}
+
+/// A PNG of 68 bytes whose IHDR announces `width` x `height` (8-bit, `color_type` 0 gray or 2
+/// RGB), with a tiny IDAT: decoding it would allocate the full image first.
+std::string pngClaiming(std::uint32_t width, std::uint32_t height, int bit_depth, int color_type) {
+  const auto be32 = [](std::uint32_t v) {
+    return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16),
+                       static_cast<char>(v >> 8), static_cast<char>(v)};
+  };
+  const auto crc32 = [](const std::string& data) {
+    std::uint32_t c = 0xFFFFFFFFu;
+    for (const char ch : data) {
+      c ^= static_cast<std::uint8_t>(ch);
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+    }
+    return c ^ 0xFFFFFFFFu;
+  };
+  const auto chunk = [&](const std::string& type, const std::string& data) {
+    return be32(static_cast<std::uint32_t>(data.size())) + type + data + be32(crc32(type + data));
+  };
+  std::string ihdr = be32(width) + be32(height);
+  ihdr += static_cast<char>(bit_depth);
+  ihdr += static_cast<char>(color_type);
+  ihdr += std::string(3, '\0');
+  const std::string idat("\x78\x9c\x63\x00\x00\x00\x01\x00\x01", 9);  // zlib of one 0 byte
+  return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", idat) +
+         chunk("IEND", "");
+}
+
+/// A JPEG header (SOI, APP0, SOF0) announcing `width` x `height`, then EOI.
+std::string jpegClaiming(std::uint16_t width, std::uint16_t height) {
+  std::string j("\xFF\xD8", 2);
+  j += std::string("\xFF\xE0\x00\x10JFIF\x00\x01\x01\x00\x00\x01\x00\x01\x00\x00", 18);
+  j += std::string("\xFF\xC0\x00\x11\x08", 5);
+  j += {static_cast<char>(height >> 8), static_cast<char>(height & 0xFF),
+        static_cast<char>(width >> 8), static_cast<char>(width & 0xFF)};
+  j += std::string("\x03\x01\x22\x00\x02\x11\x01\x03\x11\x01", 10);
+  j += std::string("\xFF\xD9", 2);
+  return j;
+}
+
+TEST(BadImages, HeadersAreReadWithoutDecoding) {
+  const std::string png = pngClaiming(20000, 20000, 8, 2);
+  auto size =
+      detail::imageSizeFromHeader(reinterpret_cast<const std::uint8_t*>(png.data()), png.size());
+  ASSERT_TRUE(size);
+  EXPECT_EQ(size->width_px, 20000);
+  EXPECT_EQ(size->height_px, 20000);
+  const std::string jpeg = jpegClaiming(640, 480);
+  size =
+      detail::imageSizeFromHeader(reinterpret_cast<const std::uint8_t*>(jpeg.data()), jpeg.size());
+  ASSERT_TRUE(size);
+  EXPECT_EQ(size->width_px, 640);
+  EXPECT_EQ(size->height_px, 480);
+  // A real encoder's JPEG (with its own APPn / DQT / SOF layout) and PNG.
+  for (const char* ext : {".jpg", ".png"}) {
+    std::vector<std::uint8_t> encoded;
+    ASSERT_TRUE(cv::imencode(ext, cv::Mat(37, 53, CV_8UC3, cv::Scalar(1, 2, 3)), encoded));
+    size = detail::imageSizeFromHeader(encoded.data(), encoded.size());
+    ASSERT_TRUE(size) << ext;
+    EXPECT_EQ(size->width_px, 53) << ext;
+    EXPECT_EQ(size->height_px, 37) << ext;
+  }
+  // Not an image, cut headers: no size (the decoder reports them).
+  for (const std::string& bad : {std::string("GIF89a"), png.substr(0, 20), jpeg.substr(0, 22),
+                                 std::string("\xFF\xD8\xFF\xE0\x00\x00", 6)}) {
+    EXPECT_FALSE(
+        detail::imageSizeFromHeader(reinterpret_cast<const std::uint8_t*>(bad.data()), bad.size()));
+  }
 }
 
 TEST(BadTumList, LinesAndTimestamps) {
@@ -371,6 +503,42 @@ TEST_F(TinyTum, ImageSizeMismatches) {
                 " has no camera-intrinsics.txt and the default TUM intrinsics are for 640x480; "
                 "add camera-intrinsics.txt (a 3x3 K 'fx 0 cx / 0 fy cy / 0 0 1' for 320x240 "
                 "images) to the folder");
+}
+
+TEST_F(TinySevenScenes, DecompressionBombsAreRefusedBeforeDecoding) {
+  // 20000x20000 announced in ~70 bytes: the old readers let OpenCV allocate 0.8-1.2 GB first.
+  write("frame-000000.depth.png", pngClaiming(20000, 20000, 16, 0));
+  EXPECT_EQ(readError(), path("frame-000000.depth.png") +
+                             ": image is 20000x20000 (400.0 megapixels), above the limit of 64 "
+                             "megapixels");
+  writeDepth(cv::Mat(48, 64, CV_16UC1, cv::Scalar(1500)));
+  write("frame-000000.color.jpg", pngClaiming(20000, 20000, 8, 2));
+  EXPECT_EQ(readError(), path("frame-000000.color.jpg") +
+                             ": image is 20000x20000 (400.0 megapixels), above the limit of 64 "
+                             "megapixels");
+  write("frame-000000.color.jpg", jpegClaiming(65000, 65000));
+  EXPECT_EQ(readError(), path("frame-000000.color.jpg") +
+                             ": image is 65000x65000 (4225.0 megapixels), above the limit of 64 "
+                             "megapixels");
+  // Few pixels but a side beyond any sensor: frames are refused, labels only by pixel count.
+  write("frame-000000.color.jpg", pngClaiming(9000, 10, 8, 2));
+  EXPECT_EQ(readError(), path("frame-000000.color.jpg") +
+                             ": image is 9000x10, above the limit of 8192 pixels on a side for "
+                             "depth and color frames");
+  write("frame-000000.depth.png", pngClaiming(10, 9000, 16, 0));
+  EXPECT_EQ(readError(), path("frame-000000.depth.png") +
+                             ": image is 10x9000, above the limit of 8192 pixels on a side for "
+                             "depth and color frames");
+  write("labels.png", pngClaiming(20000, 20000, 8, 0));
+  auto labels = detail::readLabelImage(dir_ / "labels.png");
+  ASSERT_FALSE(labels);
+  EXPECT_EQ(labels.error().message, path("labels.png") +
+                                        ": image is 20000x20000 (400.0 megapixels), above the "
+                                        "limit of 64 megapixels");
+  write("labels.png", pngClaiming(9000, 10, 8, 0));  // no side limit: the decoder's verdict
+  labels = detail::readLabelImage(dir_ / "labels.png");
+  ASSERT_FALSE(labels);
+  EXPECT_EQ(labels.error().message.find("above the limit"), std::string::npos);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -230,6 +231,67 @@ TEST(MapConfig, ExampleConfigInTheRepositoryParses) {
   ASSERT_TRUE(c) << c.error().message;
   // The example documents the defaults: it must not drift from them.
   EXPECT_EQ(mapConfigToYaml(*c), mapConfigToYaml(MapConfig{}));
+}
+
+TEST(MapConfig, EveryNumberMustBeFinite) {
+  // Flags (--max-range nan, --max-memory inf, ...) set the fields directly, without the YAML
+  // reader's finiteness check: validate() must reject NaN and inf in every double.
+  struct Field {
+    const char* key;
+    double* (*get)(MapConfig&);
+  };
+  const Field fields[] = {
+      {"input.min_depth_m", [](MapConfig& c) { return &c.input.min_depth_m; }},
+      {"input.max_depth_m", [](MapConfig& c) { return &c.input.max_depth_m; }},
+      {"map.resolution_m", [](MapConfig& c) { return &c.map.resolution_m; }},
+      {"map.max_range_m", [](MapConfig& c) { return &c.map.max_range_m; }},
+      {"map.max_memory_mib", [](MapConfig& c) { return &c.map.max_memory_mib; }},
+      {"perception.crf_gaussian_weight",
+       [](MapConfig& c) { return &c.perception.crf_gaussian_weight; }},
+      {"perception.crf_bilateral_weight",
+       [](MapConfig& c) { return &c.perception.crf_bilateral_weight; }},
+      {"perception.crf_bilateral_sxy_px",
+       [](MapConfig& c) { return &c.perception.crf_bilateral_sxy_px; }},
+      {"perception.crf_bilateral_srgb",
+       [](MapConfig& c) { return &c.perception.crf_bilateral_srgb; }},
+      {"perception.crf_position_weight",
+       [](MapConfig& c) { return &c.perception.crf_position_weight; }},
+      {"perception.crf_position_sxy_px",
+       [](MapConfig& c) { return &c.perception.crf_position_sxy_px; }},
+      {"perception.crf_position_sxyz_m",
+       [](MapConfig& c) { return &c.perception.crf_position_sxyz_m; }},
+      {"realtime.sensor_rate_hz", [](MapConfig& c) { return &c.realtime.sensor_rate_hz; }},
+      {"realtime.keyframe_translation_m",
+       [](MapConfig& c) { return &c.realtime.keyframe_translation_m; }},
+      {"realtime.keyframe_rotation_deg",
+       [](MapConfig& c) { return &c.realtime.keyframe_rotation_deg; }},
+      {"output.view_azimuth_deg", [](MapConfig& c) { return &c.output.view_azimuth_deg; }},
+      {"output.view_elevation_deg", [](MapConfig& c) { return &c.output.view_elevation_deg; }},
+  };
+  for (const Field& field : fields) {
+    for (const double bad : {std::nan(""), HUGE_VAL, -HUGE_VAL}) {
+      MapConfig c;
+      *field.get(c) = bad;
+      const Status s = c.validate();
+      ASSERT_FALSE(s) << field.key << " = " << bad;
+      EXPECT_EQ(s.error().message.rfind(field.key, 0), 0u) << s.error().message;
+      EXPECT_NE(s.error().message.find("must be finite"), std::string::npos) << s.error().message;
+    }
+  }
+  MapConfig c;
+  c.map.max_range_m = std::nan("");
+  EXPECT_EQ(c.validate().error().message,
+            "map.max_range_m (--max-range) = nan: must be finite (<= 0: off)");
+  c = MapConfig{};
+  c.input.max_depth_m = HUGE_VAL;
+  EXPECT_EQ(c.validate().error().message,
+            "input.max_depth_m (--max-depth) = inf: must be finite and greater than "
+            "input.min_depth_m");
+  c = MapConfig{};
+  c.map.extent_m = {0, 0, 0, 1, HUGE_VAL, 1};
+  EXPECT_EQ(c.validate().error().message, "map.extent_m: value inf (5 of 6) is not finite");
+  c.map.extent_m = {-1, -1, -1, 1, 1, 1};
+  EXPECT_TRUE(c.validate());
 }
 
 }  // namespace
