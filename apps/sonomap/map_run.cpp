@@ -174,6 +174,10 @@ Status PerceptionLabeling::label(const Frame& frame, PointCloud& cloud_S, bool f
   if (!figure) return {};
   render::FramePanelOptions panel;
   panel.title = fmt::format("frame {} ({})", frame.index, model_name_);
+  if (organized && label_source_ == pipeline::LabelSource::kColor) {
+    panel.image_label = "(a) the sensor's color image";
+  }
+  if (options_.use_geometric_prior) panel.before_label = "(b) CNN + geometric prior";
   auto image =
       render::renderFramePanels(result->image, result->before_crf ? &*result->before_crf : nullptr,
                                 result->segmentation, panel);
