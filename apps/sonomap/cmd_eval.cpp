@@ -17,6 +17,7 @@
 #include "map_config_flags.hpp"
 #include "map_run.hpp"
 #include "progress.hpp"
+#include "sonomap/core/atomic_file.hpp"
 #include "sonomap/io/frame_source.hpp"
 #include "sonomap/io/rgbd_to_cloud.hpp"
 #include "sonomap/io/tum_rgbd.hpp"
@@ -46,6 +47,7 @@ struct EvalArgs {
 class ConfusionNoise {
  public:
   static Expected<ConfusionNoise> load(const std::string& path, int block_px, std::uint64_t seed) {
+    if (Status s = checkRegularFileForReading(path); !s) return s.error();  // not /dev/zero
     std::ifstream in(path);
     if (!in) return makeError("{}: cannot open the file", path);
     // The eval prints its JSON as the last line: take the last non-empty line.

@@ -80,6 +80,7 @@ tum none && rm -r none/labels
 check "no ground truth at all" expect_error "neither labels.txt nor a labels/ folder" "$bin" eval labels none --oracle
 check "not a TUM folder" expect_error "needs ground-truth label images" "$bin" eval labels "$tmp" --oracle
 check "bad --score-as" expect_error "--score-as 'door'" "$bin" eval labels ok --oracle --score-as door
+check "--corrupt from a device ends at once" expect_error "/dev/zero: not a regular file" timeout 10 "$bin" eval labels ok --corrupt /dev/zero
 check "bad --corrupt file" expect_error "not a \`sonomap eval labels\` JSON" "$bin" eval labels ok --corrupt ok/rgb.txt
 
 # The real NYUv2 dev frames: the targets the defaults were chosen for.
