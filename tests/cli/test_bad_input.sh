@@ -341,7 +341,13 @@ ihdr = struct.pack(">IIBBBBB", w, h, bits, color, 0, 0, 0)
 open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0")) + chunk(b"IEND", b""))
 PY
 }
-printf '#!/bin/sh\nulimit -v 2000000\nexec "$@"\n' >limited
+# ASan reserves terabytes of shadow address space, which a virtual-memory limit forbids: under the
+# sanitizers the checks run without it (ASan's own allocator limits catch a regression there).
+if ldd "$bin" 2>/dev/null | grep -q libasan; then
+  printf '#!/bin/sh\nexec "$@"\n' >limited
+else
+  printf '#!/bin/sh\nulimit -v 2000000\nexec "$@"\n' >limited
+fi
 chmod +x limited
 limited_error() {  # limited_error <description> <exact stderr line> <command args...>, under 2 GB
   local real=$bin

@@ -48,7 +48,7 @@ class SizedTumFolder : public ::testing::Test {
       cv::imwrite((dir_ / "rgb" / (std::string(t) + ".png")).string(),
                   cv::Mat(height_px, width_px, CV_8UC3, cv::Scalar(30, 20, 10)));
       cv::Mat depth(height_px, width_px, CV_16UC1, cv::Scalar(10000));
-      depth.at<std::uint16_t>(50, 100) = 5000;
+      if (height_px > 50 && width_px > 100) depth.at<std::uint16_t>(50, 100) = 5000;
       cv::imwrite((dir_ / "depth" / (std::string(t) + ".png")).string(), depth);
     }
   }
