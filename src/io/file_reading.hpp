@@ -13,6 +13,7 @@
 
 #include "sonomap/core/error.hpp"
 #include "sonomap/core/image.hpp"
+#include "sonomap/core/image_header.hpp"
 #include "sonomap/core/intrinsics.hpp"
 #include "sonomap/io/tum_rgbd.hpp"
 
@@ -77,11 +78,8 @@ inline constexpr std::int64_t kMaxImagePixels = 64'000'000;
 /// Largest side of a depth or color frame (sensors are far below; 8192 is 8K video).
 inline constexpr int kMaxFrameSidePx = 8192;
 
-/// Width and height from the header of a PNG (IHDR) or JPEG (SOF0..SOF15 frame header) in memory,
-/// without decoding; nullopt for other formats or a header that cannot be read (the decoder then
-/// reports the file as corrupt).
-[[nodiscard]] std::optional<PngSize> imageSizeFromHeader(const std::uint8_t* bytes,
-                                                         std::size_t size);
+/// The header-size reader of core (image_header.hpp), in this namespace for the readers here.
+using ::sonomap::imageSizeFromHeader;
 
 /// Refuses, before decoding, an image whose header announces more than kMaxImagePixels, or a side
 /// longer than `max_side_px` (0: no side limit): "<file>: image is WxH (N megapixels), above the

@@ -26,6 +26,19 @@ expect_error() {
 }
 # is_png <file>: the file starts with the PNG signature.
 is_png() { [ "$(head -c 8 "$1" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ]; }
+# A uniform PNG written byte by byte (no image library needed).
+png() {  # png <path> <width> <height> <bits 8|16> <channels 1|3> <value>
+  python3 - "$@" <<'PY'
+import struct, sys, zlib
+path, w, h, bits, channels, value = sys.argv[1], *map(int, sys.argv[2:])
+px = value.to_bytes(bits // 8, "big") * channels
+raw = b"".join(b"\0" + px * w for _ in range(h))
+def chunk(t, d):
+    return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d))
+ihdr = struct.pack(">IIBBBBB", w, h, bits, {1: 0, 3: 2}[channels], 0, 0, 0)
+open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+PY
+}
 # summary [<name>]: the totals line ("<name>: N passed, M failed"); fails when any check failed, so
 # as the last command it sets the script's exit status.
 # shellcheck disable=SC2120  # the name is optional: some scripts print bare totals

@@ -26,18 +26,6 @@ expect_error() {
   fi
 }
 
-png() {  # png <path> <width> <height> <bits 8|16> <channels 1|3> <value>
-  python3 - "$@" <<'PY'
-import struct, sys, zlib
-path, w, h, bits, channels, value = sys.argv[1], *map(int, sys.argv[2:])
-px = value.to_bytes(bits // 8, "big") * channels
-raw = b"".join(b"\0" + px * w for _ in range(h))
-def chunk(t, d):
-    return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d))
-ihdr = struct.pack(">IIBBBBB", w, h, bits, {1: 0, 3: 2}[channels], 0, 0, 0)
-open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
-PY
-}
 identity='1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n'
 seven() {  # seven <folder> <depth value>: two 64x48 frames
   rm -rf "$1"

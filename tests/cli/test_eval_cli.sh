@@ -7,24 +7,12 @@ set -u
 bin=$1
 shared=$2
 # shellcheck source=lib.sh source-path=SCRIPTDIR
-. "$(dirname "$0")/lib.sh"  # tmp, check, expect_error, summary
+. "$(dirname "$0")/lib.sh"  # tmp, check, expect_error, png, summary
 cd "$tmp" || exit 1
 
 # json <file> <python expression over j>: evaluates it on the JSON of the file's last line.
 json() {
   python3 -c 'import json,sys; j=json.loads(open(sys.argv[1]).read().strip().splitlines()[-1]); print(eval(sys.argv[2]))' "$1" "$2"
-}
-png() {  # png <path> <width> <height> <bits 8|16> <channels 1|3> <value>
-  python3 - "$@" <<'PY'
-import struct, sys, zlib
-path, w, h, bits, channels, value = sys.argv[1], *map(int, sys.argv[2:])
-px = value.to_bytes(bits // 8, "big") * channels
-raw = b"".join(b"\0" + px * w for _ in range(h))
-def chunk(t, d):
-    return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d))
-ihdr = struct.pack(">IIBBBBB", w, h, bits, {1: 0, 3: 2}[channels], 0, 0, 0)
-open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
-PY
 }
 
 # Oracle labels: the map loses nothing, every scored voxel is right.
