@@ -18,7 +18,7 @@ function(sonomap_add_gtest name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
 endfunction()
 
-foreach(dir unit/core unit/io unit/perception unit/map unit/acoustics unit/export unit/pipeline unit/render
+foreach(dir unit/core unit/io unit/perception unit/map unit/acoustics unit/simulation unit/export unit/pipeline unit/render
             integration cli models)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})

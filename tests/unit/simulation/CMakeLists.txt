@@ -1,0 +1,10 @@
+# Every test_*.cpp here is one GoogleTest binary linked against Sonomap::simulation.
+if(NOT TARGET Sonomap::simulation)
+  return()
+endif()
+file(GLOB SONOMAP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(source ${SONOMAP_TEST_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  sonomap_add_gtest(${name} SOURCES ${source} DEPS Sonomap::simulation)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../acoustics)
+endforeach()
