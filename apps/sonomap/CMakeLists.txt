@@ -1,6 +1,7 @@
 # One cmd_<name>.cpp per subcommand family; each defines a register function called from main.cpp.
 file(GLOB SONOMAP_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
-add_executable(sonomap main.cpp command.cpp map_run.cpp map_config_flags.cpp ${SONOMAP_COMMAND_SOURCES})
+add_executable(sonomap main.cpp command.cpp map_run.cpp map_config_flags.cpp material_options.cpp
+  bench_scenes.cpp ${SONOMAP_COMMAND_SOURCES})
 target_link_libraries(sonomap PRIVATE Sonomap::core CLI11::CLI11 nlohmann_json::nlohmann_json)
 foreach(module io perception map acoustics simulation export pipeline render)
   if(TARGET Sonomap::${module})

@@ -9,7 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bench_scenes.hpp"
 #include "command.hpp"
+#include "material_options.hpp"
 #include "sonomap/acoustics/room_acoustics.hpp"
 #include "sonomap/core/atomic_file.hpp"
 #include "sonomap/export/mesh_export.hpp"
@@ -19,43 +21,6 @@
 
 namespace sonomap::app {
 namespace {
-
-struct MaterialArgs {
-  std::string materials;   // database file; empty: the project's
-  std::string assignment;  // category -> material file; empty: the project's
-};
-
-void addMaterialOptions(CLI::App& sub, MaterialArgs& args) {
-  sub.add_option("--materials", args.materials,
-                 "Material database JSON (default: data/materials/materials.json)");
-  sub.add_option("--assignment", args.assignment,
-                 "Category -> material JSON (default: data/materials/category_materials.json)");
-}
-
-std::filesystem::path materialsPath(const MaterialArgs& args) {
-  return args.materials.empty() ? acoustics::defaultMaterialsPath()
-                                : std::filesystem::path(args.materials);
-}
-std::filesystem::path assignmentPath(const MaterialArgs& args) {
-  return args.assignment.empty() ? acoustics::defaultAssignmentPath()
-                                 : std::filesystem::path(args.assignment);
-}
-
-/// The material files as inputs that no output may overwrite.
-std::vector<PathArgument> materialInputs(const MaterialArgs& args) {
-  return {{"--materials", materialsPath(args)}, {"--assignment", assignmentPath(args)}};
-}
-
-std::pair<acoustics::MaterialDatabase, acoustics::MaterialAssignment> loadMaterials(
-    const MaterialArgs& args) {
-  // A FIFO would block the JSON reader and /dev/zero feed it forever.
-  orFail(checkRegularFileForReading(materialsPath(args)));
-  orFail(checkRegularFileForReading(assignmentPath(args)));
-  auto db = orFail(args.materials.empty() ? acoustics::MaterialDatabase::loadDefault()
-                                          : acoustics::MaterialDatabase::load(args.materials));
-  auto assignment = orFail(acoustics::MaterialAssignment::load(assignmentPath(args), db));
-  return {std::move(db), std::move(assignment)};
-}
 
 struct AcousticsArgs {
   std::string map_path;
@@ -145,57 +110,6 @@ void runVoxelize(const VoxelizeArgs& args) {
         category < kNumCategories ? assignment.material_names[category].c_str() : "unknown");
   }
   std::printf("wrote %s\n", args.output.c_str());
-}
-
-// A furnished 6.7 x 6.8 x 2.5 m room (a window, a door, a table, cabinets, a sofa, a TV), one
-// voxel thick shell, solid furniture, free interior: the scale of a scanned living room.
-map::VoxelMap furnishedRoom(double res) {
-  map::MapOptions mo;
-  mo.resolution_m = res;
-  map::VoxelMap m(mo);
-  const float occ = m.model().clamp_max, fr = m.model().clamp_min;
-  const int nx = static_cast<int>(6.7 / res), ny = static_cast<int>(6.8 / res),
-            nz = static_cast<int>(2.5 / res);
-  struct Box {
-    double x0, y0, z0, x1, y1, z1;
-    std::uint8_t category;
-  };
-  const Box furniture[] = {
-      {2.0, 2.5, 0.70, 3.6, 3.4, 0.75, 5},  {2.05, 2.55, 0.0, 2.1, 2.6, 0.70, 5},
-      {3.5, 2.55, 0.0, 3.55, 2.6, 0.70, 5}, {2.05, 3.3, 0.0, 2.1, 3.35, 0.70, 5},
-      {3.5, 3.3, 0.0, 3.55, 3.35, 0.70, 5}, {0.0, 5.9, 0.0, 1.0, 6.8, 2.0, 5},
-      {1.1, 6.3, 0.0, 2.1, 6.8, 2.0, 5},    {4.5, 0.2, 0.0, 6.5, 1.1, 0.8, 7},
-      {5.0, 6.6, 0.5, 6.2, 6.7, 1.2, 6},    {4.9, 6.3, 0.0, 6.3, 6.8, 0.5, 5},
-      {2.5, 1.8, 0.0, 2.9, 2.2, 0.9, 7},    {2.5, 3.7, 0.0, 2.9, 4.1, 0.9, 7}};
-  const auto inBox = [&](const Box& b, double x, double y, double z) {
-    return x >= b.x0 && x < b.x1 && y >= b.y0 && y < b.y1 && z >= b.z0 && z < b.z1;
-  };
-  for (int z = -1; z <= nz; ++z)
-    for (int y = -1; y <= ny; ++y)
-      for (int x = -1; x <= nx; ++x) {
-        const double cx = (x + 0.5) * res, cy = (y + 0.5) * res, cz = (z + 0.5) * res;
-        const bool in_x = x >= 0 && x < nx, in_y = y >= 0 && y < ny, in_z = z >= 0 && z < nz;
-        std::uint8_t category = kUnknownLabel;
-        if (in_x && in_y && in_z) {
-          for (const Box& b : furniture)
-            if (inBox(b, cx, cy, cz)) category = b.category;
-          if (category == kUnknownLabel) {
-            m.setLogOdds({x, y, z}, fr);
-            continue;
-          }
-        } else if (in_x && in_y) {
-          category = z < 0 ? 1 : 2;
-        } else if (x < 0 && cy > 2.0 && cy < 4.0 && cz > 0.9 && cz < 2.1) {
-          category = 3;  // window
-        } else if (y < 0 && cx > 1.0 && cx < 1.9 && cz < 2.1) {
-          category = 4;  // door
-        } else {
-          category = 0;
-        }
-        m.setLogOdds({x, y, z}, occ);
-        m.addObservation({x, y, z}, nullptr, category);
-      }
-  return m;
 }
 
 void runBench(double res, int repeat) {

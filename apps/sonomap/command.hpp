@@ -69,5 +69,7 @@ void registerPipelineBench(CLI::App& bench);    // bench pipeline
 void registerRenderCommands(CLI::App& app);     // render, render-frames
 void registerViewCommand(CLI::App& app);        // view
 void registerEvalCommands(CLI::App& app);       // eval labels
+void registerSimulateCommand(CLI::App& app);    // simulate
+void registerSimulateBench(CLI::App& bench);    // bench simulate
 
 }  // namespace sonomap::app

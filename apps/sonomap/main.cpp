@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   sonomap::app::registerRenderCommands(app);
   sonomap::app::registerViewCommand(app);
   sonomap::app::registerEvalCommands(app);
+  sonomap::app::registerSimulateCommand(app);
+  sonomap::app::registerSimulateBench(bench);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

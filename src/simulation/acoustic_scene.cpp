@@ -36,6 +36,36 @@ void fitPlane(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d&
   offset = normal.dot(mean);
 }
 
+/// Two-pass chamfer transform with the 26-neighbourhood, exact for the Chebyshev distance: the
+/// forward pass takes the 13 neighbours already visited in raster order, the backward pass the
+/// other 13.
+std::vector<std::uint8_t> chebyshevClearance(const acoustics::OccupancyGrid& g) {
+  std::vector<std::uint8_t> d(g.size(), 255);
+  for (std::size_t i = 0; i < g.size(); ++i)
+    if (g.occupied(i) || g.onShell(i)) d[i] = 0;
+  std::vector<std::ptrdiff_t> before;  // neighbours earlier in raster order
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx)
+        if (g.stride(dx, dy, dz) < 0) before.push_back(g.stride(dx, dy, dz));
+  // Shell cells are 0 and never updated, so neighbours of updated cells are inside the grid.
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    if (d[i] == 0) continue;
+    int best = d[i];
+    for (const std::ptrdiff_t s : before)
+      best = std::min(best, d[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(i) + s)] + 1);
+    d[i] = static_cast<std::uint8_t>(std::min(best, 255));
+  }
+  for (std::size_t i = g.size(); i-- > 0;) {
+    if (d[i] == 0) continue;
+    int best = d[i];
+    for (const std::ptrdiff_t s : before)
+      best = std::min(best, d[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(i) - s)] + 1);
+    d[i] = static_cast<std::uint8_t>(std::min(best, 255));
+  }
+  return d;
+}
+
 }  // namespace
 
 Status SceneOptions::validate() const {
@@ -67,6 +97,7 @@ Expected<AcousticScene> AcousticScene::build(const map::VoxelMap& map,
         g.nx(), g.ny(), g.nz(), options.max_cells);
   }
   const double res = g.resolution_m();
+  scene.clearance_ = chebyshevClearance(g);
   scene.origin_m_ = Eigen::Vector3d(g.origin().x, g.origin().y, g.origin().z) * res;
 
   // Materials: one per category, then the unknown surfaces' one.
@@ -277,9 +308,9 @@ Eigen::Vector3d AcousticScene::cellCenter(std::size_t cell) const {
 
 GridHit AcousticScene::trace(const Eigen::Vector3d& origin_W, const Eigen::Vector3d& dir,
                              std::size_t start_cell, double max_distance_m) const {
-  // Amanatides & Woo over the dense grid; distances in metres along the unit direction.
+  // Amanatides & Woo over the dense grid, with jumps through open space (clearance_);
+  // distances in metres along the unit direction.
   const double res = grid_.resolution_m();
-  const Eigen::Vector3d g = gridCoordinates(origin_W);
   const auto c0 = grid_.cellOf(start_cell);
   int c[3] = {c0[0], c0[1], c0[2]};
   const int dims[3] = {grid_.nx(), grid_.ny(), grid_.nz()};
@@ -287,26 +318,44 @@ GridHit AcousticScene::trace(const Eigen::Vector3d& origin_W, const Eigen::Vecto
   double t_max[3], t_delta[3];
   std::ptrdiff_t stride[3] = {grid_.stride(1, 0, 0), grid_.stride(0, 1, 0), grid_.stride(0, 0, 1)};
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  for (int a = 0; a < 3; ++a) {
-    if (dir[a] > 0) {
-      step[a] = 1;
-      t_delta[a] = res / dir[a];
-      t_max[a] = std::max(0.0, (c[a] + 1 - g[a]) * t_delta[a]);
-    } else if (dir[a] < 0) {
-      step[a] = -1;
-      t_delta[a] = -res / dir[a];
-      t_max[a] = std::max(0.0, (g[a] - c[a]) * t_delta[a]);
-    } else {
-      step[a] = 0;
-      t_delta[a] = kInf;
-      t_max[a] = kInf;
+  // Distances to the next cell boundary on each axis from grid coordinates g in cell c.
+  const auto boundaries = [&](const Eigen::Vector3d& g, double t) {
+    for (int a = 0; a < 3; ++a) {
+      if (step[a] > 0) {
+        t_max[a] = t + std::max(0.0, (c[a] + 1 - g[a]) * t_delta[a]);
+      } else if (step[a] < 0) {
+        t_max[a] = t + std::max(0.0, (g[a] - c[a]) * t_delta[a]);
+      }
     }
-    stride[a] *= step[a];
+  };
+  for (int a = 0; a < 3; ++a) {
+    step[a] = dir[a] > 0 ? 1 : dir[a] < 0 ? -1 : 0;
+    t_delta[a] = step[a] != 0 ? res / std::abs(dir[a]) : kInf;
+    t_max[a] = kInf;
   }
+  std::ptrdiff_t signed_stride[3];
+  for (int a = 0; a < 3; ++a) signed_stride[a] = stride[a] * step[a];
+  boundaries(gridCoordinates(origin_W), 0.0);
   GridHit hit;
   std::size_t cell = start_cell;
+  double t_now = 0.0;  // distance at which the ray is in `cell`
   const auto& states = grid_.states();
   for (;;) {
+    // Open space: every cell within clearance - 1 of this one is air, so the ray may move
+    // clearance - 2 cells in any direction (one less: it may sit on the cell's far boundary).
+    if (const int clear = clearance_[cell]; clear >= 3) {
+      const double jump = (clear - 2) * res;
+      if (t_now + jump >= max_distance_m) {
+        hit.distance_m = max_distance_m;
+        hit.before = cell;
+        return hit;
+      }
+      t_now += jump;
+      const Eigen::Vector3d g = gridCoordinates(origin_W + t_now * dir);
+      for (int k = 0; k < 3; ++k) c[k] = static_cast<int>(std::floor(g[k]));
+      cell = grid_.index(c[0], c[1], c[2]);
+      boundaries(g, t_now);
+    }
     const int a =
         t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
     const double t = t_max[a];
@@ -323,7 +372,8 @@ GridHit AcousticScene::trace(const Eigen::Vector3d& origin_W, const Eigen::Vecto
       hit.before = cell;
       return hit;
     }
-    const auto next = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(cell) + stride[a]);
+    const auto next =
+        static_cast<std::size_t>(static_cast<std::ptrdiff_t>(cell) + signed_stride[a]);
     if (states[next] == acoustics::OccupancyGrid::kOccupied) {
       hit.hit = true;
       hit.distance_m = t;
@@ -334,6 +384,7 @@ GridHit AcousticScene::trace(const Eigen::Vector3d& origin_W, const Eigen::Vecto
       return hit;
     }
     cell = next;
+    t_now = t;
     t_max[a] += t_delta[a];
   }
 }

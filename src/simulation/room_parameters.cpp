@@ -19,6 +19,32 @@ double energyBetween(const EnergyHistogram& h, int band, double t0_s, double t_s
   return sum;
 }
 
+double truncatedTail(const EnergyHistogram& h, int band, std::size_t first) {
+  // The exponential through the last quarter of the histogram (least squares in dB), integrated
+  // from the end to infinity: the energy a finite simulation leaves out (Lundeby et al. 1995's
+  // compensation), without which every decay would reach -35 dB at the end.
+  const std::size_t begin = first + 3 * (h.bins - first) / 4;
+  double st = 0, sd = 0, stt = 0, std_ = 0, n = 0;
+  for (std::size_t i = begin; i < h.bins; ++i) {
+    const double e = h.at(i, band);
+    if (!(e > 0)) continue;
+    const double t = (static_cast<double>(i) + 0.5) * h.bin_s, d = 10.0 * std::log10(e);
+    st += t;
+    sd += d;
+    stt += t * t;
+    std_ += t * d;
+    n += 1;
+  }
+  if (n < 8) return 0.0;
+  const double slope = (n * std_ - st * sd) / (n * stt - st * st);  // dB per second
+  if (!(slope < 0)) return 0.0;
+  const double end_s = static_cast<double>(h.bins) * h.bin_s;
+  const double level_db = (sd - slope * st) / n + slope * (end_s - 0.5 * h.bin_s);
+  const double rate = std::pow(10.0, level_db / 10.0) / h.bin_s;  // energy per second at the end
+  const double k = -slope * std::log(10.0) / 10.0;                // energy ~ exp(-k t)
+  return rate / k;
+}
+
 }  // namespace
 
 std::vector<double> schroederDecay_dB(const EnergyHistogram& h, int band, double t0_s) {
@@ -26,7 +52,7 @@ std::vector<double> schroederDecay_dB(const EnergyHistogram& h, int band, double
   std::vector<double> decay;
   if (first >= h.bins) return decay;
   decay.resize(h.bins - first);
-  double tail = 0.0;
+  double tail = truncatedTail(h, band, first);
   for (std::size_t i = h.bins; i-- > first;) {
     tail += h.at(i, band);
     decay[i - first] = tail;

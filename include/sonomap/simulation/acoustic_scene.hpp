@@ -42,7 +42,7 @@ struct SceneOptions {
   double plane_max_distance_voxels = 0.5;
   /// Smaller groups are not planes (they reflect in the ray tracer only).
   std::size_t plane_min_voxels = 25;
-  /// Refuse grids with more cells than this (memory: about 7 bytes per cell).
+  /// Refuse grids with more cells than this (memory: about 11 bytes per cell).
   std::size_t max_cells = 300'000'000;
 
   [[nodiscard]] Status validate() const;
@@ -129,6 +129,9 @@ class AcousticScene {
   std::vector<std::int32_t> surface_of_cell_;  ///< index into surface_normals_, or -1
   std::vector<std::int32_t> plane_of_cell_;    ///< -1: no plane
   std::vector<Eigen::Vector3f> surface_normals_;
+  /// Chebyshev distance (in cells, capped at 255) to the nearest occupied or shell cell: a ray in
+  /// a cell of distance d can jump d - 1 cells in any direction without missing a surface.
+  std::vector<std::uint8_t> clearance_;
   acoustics::VolumeSummary volume_;
   double surface_area_m2_ = 0.0;
   Eigen::Vector3d origin_m_ = Eigen::Vector3d::Zero();  ///< world position of cell (0,0,0)'s corner

@@ -17,7 +17,9 @@ struct BandParameters {
   double c50_db = 0.0, c80_db = 0.0, d50 = 0.0, ts_s = 0.0;
 };
 
-/// Schroeder decay in dB (0 at t0_s) for one band, one value per bin from t0's bin on.
+/// Schroeder decay in dB (0 at t0_s) for one band, one value per bin from t0's bin on. The
+/// energy past the histogram's end is added as the exponential continuation of its last quarter
+/// (Lundeby's truncation compensation), so a decay ends where the response would, not at -inf.
 [[nodiscard]] std::vector<double> schroederDecay_dB(const EnergyHistogram& h, int band,
                                                     double t0_s);
 

@@ -1,0 +1,30 @@
+#pragma once
+// The --materials / --assignment options the acoustic commands share, and loading them.
+
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "command.hpp"
+#include "sonomap/acoustics/material_database.hpp"
+
+namespace sonomap::app {
+
+struct MaterialArgs {
+  std::string materials;   // database file; empty: the project's
+  std::string assignment;  // category -> material file; empty: the project's
+};
+
+void addMaterialOptions(CLI::App& sub, MaterialArgs& args);
+[[nodiscard]] std::filesystem::path materialsPath(const MaterialArgs& args);
+[[nodiscard]] std::filesystem::path assignmentPath(const MaterialArgs& args);
+/// The material files as inputs that no output may overwrite.
+[[nodiscard]] std::vector<PathArgument> materialInputs(const MaterialArgs& args);
+/// Loads the database and the assignment (fails the command with a message naming the file).
+[[nodiscard]] std::pair<acoustics::MaterialDatabase, acoustics::MaterialAssignment> loadMaterials(
+    const MaterialArgs& args);
+
+}  // namespace sonomap::app
