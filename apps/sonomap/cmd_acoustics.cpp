@@ -65,6 +65,7 @@ struct AcousticsArgs {
   double humidity_percent = 50.0;
   double pressure_kpa = 101.325;
   bool no_air = false;
+  bool no_envelope = false;
   std::string unknown_material;
   std::string mesh_path;
   std::string report_path;
@@ -88,6 +89,7 @@ void runAcoustics(const AcousticsArgs& args) {
   o.reverberation.atmosphere = {args.temperature_c, args.humidity_percent, args.pressure_kpa};
   o.reverberation.air_absorption = !args.no_air;
   o.unknown_material = args.unknown_material;
+  o.envelope.enabled = !args.no_envelope;
   if (Status s = o.reverberation.atmosphere.validate(); !s) fail(s.error());
   const auto report = orFail(acoustics::analyzeRoom(m, db, assignment, o));
   if (!args.report_path.empty()) orFail(acoustics::writeReportJson(report, args.report_path));
@@ -274,6 +276,9 @@ void registerAcousticsCommands(CLI::App& app) {
                 "Relative humidity, % (default 50)");
   a->add_option("--pressure", acoustics_args->pressure_kpa, "Air pressure, kPa (default 101.325)");
   a->add_flag("--no-air", acoustics_args->no_air, "Leave out air absorption");
+  a->add_flag("--no-envelope", acoustics_args->no_envelope,
+              "Do not close a scan that is not closed with its envelope (floor, ceiling, walls): "
+              "use the observed free volume and the observed surfaces");
   a->add_option("--unknown-material", acoustics_args->unknown_material,
                 "Material of surfaces without a category (default: the mean of the known ones)");
   a->add_option("--mesh", acoustics_args->mesh_path,

@@ -3,6 +3,7 @@
 // mapped with ground-truth categories, checked against the scene's ground truth, and analysed
 // acoustically.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -66,6 +67,84 @@ acoustics::ReverberationResult groundTruthReverberation(
   return orFail(acoustics::computeReverberation(scene.interiorVolume_m3(), surfaces));
 }
 
+double relativeError(double estimate, double truth) { return (estimate - truth) / truth; }
+
+const char* volumeMethodText(acoustics::VolumeMethod method) {
+  switch (method) {
+    case acoustics::VolumeMethod::kEnclosed:
+      return "enclosed interior";
+    case acoustics::VolumeMethod::kEnvelope:
+      return "envelope of floor, ceiling and walls: the scan is not closed";
+    case acoustics::VolumeMethod::kObservedFree:
+      break;
+  }
+  return "observed free space: the room is not observed closed";
+}
+
+// Volume and surface area against the scene's closed forms (air volume, exposed area).
+void printGeometryErrors(const acoustics::RoomAcousticsReport& report,
+                         const io::SyntheticScene& scene) {
+  const double volume_m3 = scene.interiorVolume_m3(), area_m2 = scene.totalSurfaceArea_m2();
+  std::printf("volume: %.1f m^3 estimated (%s), %.1f m^3 true air volume: error %+.1f%%\n",
+              report.volume.volume_m3, volumeMethodText(report.volume.method), volume_m3,
+              100.0 * relativeError(report.volume.volume_m3, volume_m3));
+  std::printf(
+      "surface area: %.1f m^2 estimated (%.1f observed + %.1f inferred), %.1f m^2 true: error "
+      "%+.1f%%\n",
+      report.surface_area_m2, report.observed_area_m2, report.inferred_area_m2, area_m2,
+      100.0 * relativeError(report.surface_area_m2, area_m2));
+  if (report.volume.method == acoustics::VolumeMethod::kObservedFree)
+    std::printf("envelope: %s\n", report.envelope_status.c_str());
+}
+
+// Area per category: the report's (observed + inferred) against the scene's exposed areas.
+void printCategoryAreas(const acoustics::RoomAcousticsReport& report,
+                        const io::SyntheticScene& scene,
+                        const acoustics::MaterialAssignment& assignment) {
+  const auto truth = scene.surfaceAreaByCategory();
+  std::printf("\n%-12s %-12s %10s %10s %10s %10s %8s\n", "category", "material", "observed",
+              "inferred", "estimated", "true m^2", "error");
+  for (int c = 0; c < kNumCategories; ++c) {
+    const std::string& name = assignment.material_names[c];
+    const auto row =
+        std::find_if(report.materials.begin(), report.materials.end(),
+                     [&](const acoustics::MaterialReport& m) { return m.name == name; });
+    if (row == report.materials.end() && truth[c] <= 0.0) continue;
+    // A material shared by several categories is one report row: compare it once, at its first.
+    if (row != report.materials.end() && row->categories.front() != c) continue;
+    double true_m2 = 0.0;
+    if (row == report.materials.end()) {
+      true_m2 = truth[c];
+    } else {
+      for (const auto k : row->categories) true_m2 += truth[k];
+    }
+    const double observed = row == report.materials.end() ? 0.0 : row->observed_area_m2;
+    const double inferred = row == report.materials.end() ? 0.0 : row->inferred_area_m2;
+    std::printf("%-12s %-12s %10.2f %10.2f %10.2f %10.2f %+7.1f%%\n",
+                std::string(categoryName(static_cast<std::uint8_t>(c))).c_str(), name.c_str(),
+                observed, inferred, observed + inferred, true_m2,
+                true_m2 > 0.0 ? 100.0 * relativeError(observed + inferred, true_m2) : 0.0);
+  }
+}
+
+void printReverberationErrors(const acoustics::ReverberationResult& est,
+                              const acoustics::ReverberationResult& truth) {
+  std::printf("\n%-8s %14s %14s %9s %14s %14s %9s\n", "band Hz", "RT60 Sabine s", "closed form s",
+              "error", "RT60 Eyring s", "closed form s", "error");
+  double worst_sabine = 0.0, worst_eyring = 0.0;
+  for (std::size_t b = 0; b < truth.bands_hz.size(); ++b) {
+    const double sabine = relativeError(est.rt60_sabine_s[b], truth.rt60_sabine_s[b]);
+    const double eyring = relativeError(est.rt60_eyring_s[b], truth.rt60_eyring_s[b]);
+    worst_sabine = std::max(worst_sabine, std::abs(sabine));
+    worst_eyring = std::max(worst_eyring, std::abs(eyring));
+    std::printf("%-8.0f %14.3f %14.3f %8.1f%% %14.3f %14.3f %8.1f%%\n", truth.bands_hz[b],
+                est.rt60_sabine_s[b], truth.rt60_sabine_s[b], 100.0 * sabine, est.rt60_eyring_s[b],
+                truth.rt60_eyring_s[b], 100.0 * eyring);
+  }
+  std::printf("largest Sabine RT60 error: %.1f%%\n", 100.0 * worst_sabine);
+  std::printf("largest Eyring RT60 error: %.1f%%\n", 100.0 * worst_eyring);
+}
+
 void runDemo(const DemoArgs& args) {
   if (args.frames < 1) fail(makeError("--frames {} must be >= 1", args.frames));
   if (args.stride_px < 1) fail(makeError("--stride {} must be >= 1", args.stride_px));
@@ -82,8 +161,8 @@ void runDemo(const DemoArgs& args) {
   if (ec) fail(makeError("{}: cannot create output directory: {}", args.output_dir, ec.message()));
 
   io::SyntheticScene scene = io::makeOfficeScene();
-  // Two laps with a wide tilt so the floor and ceiling near the path are seen too: the room must
-  // be observed closed for its enclosed volume to be measurable.
+  // Two laps with a wide tilt so the floor and ceiling near the path are seen too; what stays
+  // unseen (the floor under the robot's circle, parts of the ceiling) the envelope closes.
   io::RobotPathOptions path_options;
   path_options.pitch_amplitude_deg = args.pitch_deg;
   path_options.loops = 2.0;
@@ -135,26 +214,9 @@ void runDemo(const DemoArgs& args) {
           ? 100.0 * static_cast<double>(accuracy.correct) / static_cast<double>(accuracy.evaluated)
           : 0.0,
       accuracy.correct, accuracy.evaluated, accuracy.unlabeled);
-  std::printf(
-      "volume: %.1f m^3 estimated (%s), %.1f m^3 true air volume; surface area %.1f m^2 "
-      "estimated, %.1f m^2 true\n",
-      report.volume.volume_m3,
-      report.volume.method == acoustics::VolumeMethod::kEnclosed
-          ? "enclosed interior"
-          : "observed free space: the room is not observed closed",
-      scene.interiorVolume_m3(), report.surface_area_m2, scene.totalSurfaceArea_m2());
-  std::printf("\n%-8s %14s %14s %9s %14s %14s\n", "band Hz", "RT60 Sabine s", "closed form s",
-              "error", "RT60 Eyring s", "closed form s");
-  double worst = 0.0;
-  for (std::size_t b = 0; b < truth.bands_hz.size(); ++b) {
-    const double est = report.reverberation.rt60_sabine_s[b];
-    const double ref = truth.rt60_sabine_s[b];
-    const double err = (est - ref) / ref;
-    worst = std::max(worst, std::abs(err));
-    std::printf("%-8.0f %14.3f %14.3f %8.1f%% %14.3f %14.3f\n", truth.bands_hz[b], est, ref,
-                100.0 * err, report.reverberation.rt60_eyring_s[b], truth.rt60_eyring_s[b]);
-  }
-  std::printf("largest Sabine RT60 error: %.1f%%\n", 100.0 * worst);
+  printGeometryErrors(report, scene);
+  printCategoryAreas(report, scene, assignment);
+  printReverberationErrors(report.reverberation, truth);
   std::string files;
   for (const auto& f : outputs.files) files += (files.empty() ? "" : ", ") + f;
   std::printf("\nwrote %s/{%s}\n", args.output_dir.c_str(), files.c_str());

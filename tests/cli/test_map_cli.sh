@@ -16,6 +16,17 @@ done
 acc=$(sed -n 's/^voxel material accuracy vs ground truth: \([0-9.]*\)%.*/\1/p' "$tmp/demo.txt")
 check "demo material accuracy >= 95% (got ${acc:-none})" awk -v a="${acc:-0}" 'BEGIN { exit !(a >= 95) }'
 check "no temporary file left in the output" test -z "$(ls -A "$tmp/demo" | grep tmp)"
+# The scan has holes (floor under the robot, ceiling): the envelope closes them (docs/acoustics.md).
+within5() { awk -v e="${1:-100}" 'BEGIN { exit !(e >= -5 && e <= 5) }'; }
+verr=$(sed -n 's/^volume: .*(envelope of floor, ceiling and walls.*error \([-+0-9.]*\)%$/\1/p' "$tmp/demo.txt")
+check "demo envelope volume within 5% of the truth (got ${verr:-none})" within5 "$verr"
+aerr=$(sed -n 's/^surface area: .* true: error \([-+0-9.]*\)%$/\1/p' "$tmp/demo.txt")
+check "demo surface area within 5% of the truth (got ${aerr:-none})" within5 "$aerr"
+"$bin" acoustics "$tmp/demo/map.smap" --json >"$tmp/acoustics.json"
+check "acoustics uses the envelope" grep -q '"volume_method": "envelope"' "$tmp/acoustics.json"
+"$bin" acoustics "$tmp/demo/map.smap" --json --no-envelope >"$tmp/acoustics_off.json"
+check "acoustics --no-envelope keeps the observed free volume" \
+  grep -q '"volume_method": "observed_free"' "$tmp/acoustics_off.json"
 
 "$bin" info "$tmp/demo/map.smap" >"$tmp/info.txt"
 check "info exits 0" test $? -eq 0

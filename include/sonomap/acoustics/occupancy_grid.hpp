@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "sonomap/core/category.hpp"
 #include "sonomap/core/error.hpp"
 #include "sonomap/map/voxel_map.hpp"
 
@@ -77,6 +78,12 @@ class OccupancyGrid {
   /// Category id (histogram arg-max) of an occupied voxel; 255 unknown.
   [[nodiscard]] std::uint8_t category(std::size_t i) const { return category_[i]; }
   [[nodiscard]] const std::vector<std::uint8_t>& states() const { return state_; }
+  /// Overwrites one cell (the room envelope closes a scan in a copy). Keep the padding shell
+  /// non-occupied: the flood fills rely on it.
+  void set(std::size_t i, State state, std::uint8_t category = kUnknownLabel) {
+    state_[i] = state;
+    category_[i] = state == kOccupied ? category : kUnknownLabel;
+  }
 
   /// Grows `reached` (0/1 per cell) from `seed` through cells with passable(i), 6-connected
   /// (depth-first, explicit stack). Precondition: passable is false on the padding shell, and the

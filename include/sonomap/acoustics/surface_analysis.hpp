@@ -57,6 +57,7 @@ struct SurfaceSummary {
 enum class VolumeMethod : std::uint8_t {
   kEnclosed,      ///< interior bounded by surfaces (the room is closed at this resolution)
   kObservedFree,  ///< no enclosed interior: the observed free voxels
+  kEnvelope,      ///< not closed: the envelope of floor, ceiling and walls (room_envelope.hpp)
 };
 
 struct VolumeSummary {
@@ -66,6 +67,8 @@ struct VolumeSummary {
   double enclosed_m3 = 0.0;
   std::size_t interior_voxels = 0;
   std::size_t interior_faces = 0;  ///< faces between an occupied voxel and the interior
+  /// The enclosed volume of the scan closed by its envelope; 0 unless method is kEnvelope.
+  double envelope_m3 = 0.0;
   VolumeMethod method = VolumeMethod::kObservedFree;
   /// The room volume: enclosed_m3 if the map is closed (the enclosed interior holds at least
   /// half of the observed free volume; smaller closed pockets are not the room), else
