@@ -2,6 +2,7 @@
 // `sonomap voxelize`: a map from a triangle mesh with materials;
 // `sonomap bench acoustics`: timing of the analysis on a furnished room at 2 cm.
 
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -57,6 +58,25 @@ std::pair<acoustics::MaterialDatabase, acoustics::MaterialAssignment> loadMateri
   return {std::move(db), std::move(assignment)};
 }
 
+/// The one check of the assignment against the database, for every command: the categories
+/// `user` (the map or mesh file) has must have a material in the database. A partial
+/// --assignment with your own --materials leaves the others at the paper's materials.
+void checkAssignmentCovers(const MaterialArgs& args, const acoustics::MaterialDatabase& db,
+                           const acoustics::MaterialAssignment& assignment,
+                           const std::array<bool, kNumCategories>& used, const std::string& user) {
+  orFail(assignment.checkUsedCategories(db, used, assignmentPath(args).string(),
+                                        materialsPath(args).string(), user));
+}
+
+/// The categories of a map's occupied voxels.
+std::array<bool, kNumCategories> mapCategories(const map::VoxelMap& m) {
+  std::array<bool, kNumCategories> used{};
+  m.forEachOccupied([&](const map::VoxelView& v) {
+    if (v.material() < kNumCategories) used[v.material()] = true;
+  });
+  return used;
+}
+
 struct AcousticsArgs {
   std::string map_path;
   MaterialArgs materials;
@@ -84,6 +104,7 @@ void runAcoustics(const AcousticsArgs& args) {
   orFail(checkOutputsSpareInputs(inputs, outputs));
   const auto [db, assignment] = loadMaterials(args.materials);
   const map::VoxelMap m = orFail(map::loadMap(args.map_path));
+  checkAssignmentCovers(args.materials, db, assignment, mapCategories(m), args.map_path);
   acoustics::RoomAcousticsOptions o;
   o.reverberation.atmosphere = {args.temperature_c, args.humidity_percent, args.pressure_kpa};
   o.reverberation.air_absorption = !args.no_air;
@@ -109,6 +130,7 @@ struct VoxelizeArgs {
   std::string output;
   MaterialArgs materials;
   double resolution_m = 0.05;
+  double scale_m_per_unit = 1.0;
   std::string default_material;
   std::vector<double> seed;
   bool outside_free = false;
@@ -123,6 +145,7 @@ void runVoxelize(const VoxelizeArgs& args) {
   const auto mesh = orFail(exporting::readMesh(args.mesh_path));
   exporting::VoxelizeOptions o;
   o.resolution_m = args.resolution_m;
+  o.scale_m_per_unit = args.scale_m_per_unit;
   o.default_material = args.default_material;
   o.outside_free = args.outside_free;
   o.fill_interior = !args.no_fill;
@@ -131,6 +154,11 @@ void runVoxelize(const VoxelizeArgs& args) {
     o.seed_W = Eigen::Vector3d(args.seed[0], args.seed[1], args.seed[2]);
   }
   const auto result = orFail(exporting::voxelizeMesh(mesh, assignment, o));
+  // The same check as `sonomap acoustics` on the map this writes, before writing it.
+  std::array<bool, kNumCategories> used{};
+  for (const auto& [name, category] : result.stats.material_categories)
+    if (category < kNumCategories) used[category] = true;
+  checkAssignmentCovers(args.materials, db, assignment, used, args.mesh_path);
   orFail(map::saveMap(result.map, args.output));
   const auto& s = result.stats;
   std::printf(
@@ -289,6 +317,8 @@ void registerAcousticsCommands(CLI::App& app) {
       ->required();
   v->add_option("-o,--output", vox_args->output, "Map file to write (.smap)")->required();
   v->add_option("--resolution", vox_args->resolution_m, "Voxel size, m (default 0.05)");
+  v->add_option("--scale", vox_args->scale_m_per_unit,
+                "Metres per mesh unit, e.g. 0.001 for a mesh in millimetres (default 1)");
   addMaterialOptions(*v, vox_args->materials);
   v->add_option(
       "--default-material", vox_args->default_material,

@@ -213,6 +213,7 @@ Expected<MaterialAssignment> MaterialAssignment::parse(std::string_view text,
     if (!database.find(name))
       return makeError("{}: unknown material '{}' (not in the material database)", where, name);
     a.material_names[*category] = name;
+    a.listed[*category] = true;
   }
   return a;
 }
@@ -224,6 +225,29 @@ Status MaterialAssignment::validate(const MaterialDatabase& database,
       return makeError("{}: category '{}' is assigned unknown material '{}'", what,
                        kCategoryNames[c], material_names[c]);
     }
+  }
+  return {};
+}
+
+Status MaterialAssignment::checkUsedCategories(const MaterialDatabase& database,
+                                               const std::array<bool, kNumCategories>& used,
+                                               const std::string& assignment_what,
+                                               const std::string& database_what,
+                                               const std::string& user) const {
+  for (int c = 0; c < kNumCategories; ++c) {
+    if (!used[c] || database.find(material_names[c])) continue;
+    const std::string_view category = kCategoryNames[c];
+    if (!listed[c] && material_names[c] == kCategoryDefaultMaterial[c]) {
+      return makeError(
+          "{}: category '{}' is not listed, so it keeps the paper's material '{}', which is not in "
+          "{} ({} has {} surfaces); list \"{}\" with a material of {} in {}",
+          assignment_what, category, material_names[c], database_what, user, category, category,
+          database_what, assignment_what);
+    }
+    return makeError(
+        "{}: category '{}' is assigned unknown material '{}' (not in {}; {} has {} "
+        "surfaces)",
+        assignment_what, category, material_names[c], database_what, user, category);
   }
   return {};
 }

@@ -25,7 +25,14 @@ Expected<RoomAcousticsReport> analyzeRoom(const SurfaceSummary& surfaces,
                                           const MaterialDatabase& database,
                                           const MaterialAssignment& assignment,
                                           const RoomAcousticsOptions& options) {
-  if (Status s = assignment.validate(database, "material assignment"); !s) return s.error();
+  // Only the categories with surfaces need a material (a partial --assignment with your own
+  // --materials leaves the others at the paper's, possibly absent from the database).
+  std::array<bool, kNumCategories> used{};
+  for (int c = 0; c < kNumCategories; ++c) used[c] = surfaces.area_by_category_m2[c] > 0.0;
+  if (Status s = assignment.checkUsedCategories(database, used, "material assignment",
+                                                "the material database", "the map");
+      !s)
+    return s.error();
   RoomAcousticsReport report;
   report.resolution_m = surfaces.resolution_m;
   report.volume = volume;

@@ -52,6 +52,177 @@ bool triangleOverlapsBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
   return std::abs(d) <= r;
 }
 
+namespace {
+
+/// The mesh's vertices in metres; errors for non-finite ones and ones beyond the key range.
+Expected<std::vector<Eigen::Vector3d>> verticesInMetres(const TriangleMesh& mesh,
+                                                        const VoxelizeOptions& options) {
+  const double scale = options.scale_m_per_unit, res = options.resolution_m;
+  if (!(std::isfinite(scale) && scale > 0.0))
+    return makeError("voxelize {}: --scale {} must be a positive number", mesh.source, scale);
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(mesh.vertices.size());
+  for (const auto& v : mesh.vertices) {
+    if (!v.allFinite()) return makeError("{}: a vertex is not finite", mesh.source);
+    const Eigen::Vector3d v_m = v * scale;
+    if ((v_m.cwiseAbs().array() > 1e6 * res).any()) {
+      return makeError("{}: vertex ({}, {}, {}) m is too far from the origin for {} m voxels",
+                       mesh.source, v_m.x(), v_m.y(), v_m.z(), res);
+    }
+    out.push_back(v_m);
+  }
+  return out;
+}
+
+/// What a mesh far too large for its resolution most likely is.
+std::string unitHint(double largest_extent_m) {
+  if (largest_extent_m > 1000.0) return "is the mesh in millimetres? use --scale 0.001";
+  if (largest_extent_m > 200.0)
+    return "is the mesh in centimetres or millimetres? use --scale 0.01 or --scale 0.001";
+  return "use a coarser --resolution";
+}
+
+/// Refuses, from the bounds and the triangle areas alone, a mesh whose grid or surface would not
+/// fit in memory: rasterizing a room in millimetres read as metres takes minutes and then
+/// gigabytes before it fails.
+Status checkGridSize(const TriangleMesh& mesh, const std::vector<Eigen::Vector3d>& vertices_m,
+                     const VoxelizeOptions& options) {
+  if (mesh.triangles.empty()) return {};
+  const double res = options.resolution_m;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  // A plane of area A touches about A (|n_x| + |n_y| + |n_z|) / res^2 voxels.
+  double surface_voxels = 0.0;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d& a = vertices_m[t.vertices[0]];
+    const Eigen::Vector3d& b = vertices_m[t.vertices[1]];
+    const Eigen::Vector3d& c = vertices_m[t.vertices[2]];
+    lo = lo.cwiseMin(a).cwiseMin(b).cwiseMin(c);
+    hi = hi.cwiseMax(a).cwiseMax(b).cwiseMax(c);
+    surface_voxels += 0.5 * (b - a).cross(c - a).cwiseAbs().sum() / (res * res);
+  }
+  const Eigen::Vector3d extent_m = hi - lo;
+  // The analysis' dense grid: the bounds rounded out to 8-voxel blocks, plus a voxel of padding
+  // per side (OccupancyGrid::build), at worst 10 voxels more than the bounds.
+  double grid_voxels = 1.0;
+  for (int i = 0; i < 3; ++i) grid_voxels *= std::floor(extent_m[i] / res) + 10.0;
+  const bool needs_grid = options.fill_interior || options.outside_free;
+  const bool grid_too_large =
+      needs_grid && grid_voxels > static_cast<double>(options.max_grid_voxels);
+  if (!grid_too_large && surface_voxels <= static_cast<double>(options.max_surface_voxels))
+    return {};
+  return makeError(
+      "{}: bounds {:.4g} x {:.4g} x {:.4g} m need {:.3g} voxels ({:.3g} on the surface) at {} m, "
+      "more than the {:.3g} ({:.3g} on the surface) a map can hold: {}",
+      mesh.source, extent_m.x(), extent_m.y(), extent_m.z(), grid_voxels, surface_voxels, res,
+      static_cast<double>(options.max_grid_voxels), static_cast<double>(options.max_surface_voxels),
+      unitHint(extent_m.maxCoeff()));
+}
+
+/// Marks every voxel triangle abc (voxel units, key space) overlaps occupied with `category`.
+void rasterizeTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                       std::uint8_t category, const Rgb8* color, map::VoxelMap& m) {
+  const float occupied = m.model().clamp_max;
+  const Eigen::Vector3d n = (b - a).cross(c - a);
+  const Eigen::Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+  const map::VoxelKey klo = map::pointToKey(lo, 1.0), khi = map::pointToKey(hi, 1.0);
+  // Walk the columns along the normal's dominant axis; in each, only the voxels the plane can
+  // reach (a few), not the whole bounding box (huge for a large tilted triangle).
+  int axis = 0;
+  n.cwiseAbs().maxCoeff(&axis);
+  const int u = (axis + 1) % 3, w = (axis + 2) % 3;
+  // One voxel of slack on each side: the separating-axis test decides, not the rounding of
+  // a coordinate that lies exactly on a voxel boundary.
+  const std::array<int, 3> klo_a = {klo.x - 1, klo.y - 1, klo.z - 1},
+                           khi_a = {khi.x + 1, khi.y + 1, khi.z + 1};
+  const double nd = n.dot(a);
+  for (int ku = klo_a[u]; ku <= khi_a[u]; ++ku) {
+    for (int kw = klo_a[w]; kw <= khi_a[w]; ++kw) {
+      // Plane height along `axis` at the column's 4 corners bounds the voxels to test.
+      double zmin = std::numeric_limits<double>::infinity(), zmax = -zmin;
+      for (int cu = 0; cu <= 1; ++cu)
+        for (int cw = 0; cw <= 1; ++cw) {
+          const double pu = ku + cu, pw = kw + cw;
+          const double z = (nd - n[u] * pu - n[w] * pw) / n[axis];
+          zmin = std::min(zmin, z);
+          zmax = std::max(zmax, z);
+        }
+      const int k0 = std::max(klo_a[axis], map::coordToKey(zmin, 1.0) - 1);
+      const int k1 = std::min(khi_a[axis], map::coordToKey(zmax, 1.0) + 1);
+      for (int ka = k0; ka <= k1; ++ka) {
+        std::array<int, 3> key{};
+        key[axis] = ka;
+        key[u] = ku;
+        key[w] = kw;
+        const map::VoxelKey k{key[0], key[1], key[2]};
+        if (!triangleOverlapsBox(a, b, c, Eigen::Vector3d(k.x + 0.5, k.y + 0.5, k.z + 0.5), 0.5))
+          continue;
+        m.setLogOdds(k, occupied);
+        m.addObservation(k, color, category);
+      }
+    }
+  }
+}
+
+/// Labels of the enclosed components (0: occupied or outside) and their sizes (index 0 unused).
+struct Components {
+  std::vector<std::uint32_t> label;
+  std::vector<std::size_t> sizes{0};
+};
+
+Components enclosedComponents(const acoustics::OccupancyGrid& g,
+                              const std::vector<std::uint8_t>& outside) {
+  Components out;
+  out.label.assign(g.size(), 0);
+  std::vector<std::size_t> stack;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    if (out.label[i] || outside[i] || g.occupied(i)) continue;
+    const auto id = static_cast<std::uint32_t>(out.sizes.size());
+    out.sizes.push_back(0);
+    out.label[i] = id;
+    stack.push_back(i);
+    while (!stack.empty()) {
+      const std::size_t j = stack.back();
+      stack.pop_back();
+      ++out.sizes[id];
+      const auto cell = g.cellOf(j);
+      for (const auto& d : acoustics::kFaceDirections) {
+        const int x = cell[0] + d[0], y = cell[1] + d[1], z = cell[2] + d[2];
+        if (!g.inside(x, y, z)) continue;
+        const std::size_t q = g.index(x, y, z);
+        if (!out.label[q] && !outside[q] && !g.occupied(q)) {
+          out.label[q] = id;
+          stack.push_back(q);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+/// The largest enclosed component is the room only if it fills a good part of the bounding box:
+/// in an open mesh (ceiling faces deleted) it is the closed inside of a radiator or a cabinet.
+Status checkRoomIsPlausible(const std::string& source, const map::VoxelMap& m,
+                            std::size_t room_voxels, double min_fraction) {
+  const double res = m.resolution_m();
+  const auto bounds = m.occupiedBounds();  // the mesh's voxels, before any is marked free
+  if (!bounds) return {};
+  const Eigen::Vector3d bounds_m = bounds->max_m - bounds->min_m;
+  const double fraction = static_cast<double>(room_voxels) * res * res * res / bounds_m.prod();
+  if (fraction >= min_fraction) return {};
+  return makeError(
+      "{}: the mesh is not closed at {} m resolution: its largest enclosed space ({:.2g} m3) fills "
+      "only {:.2g} % of its bounding box ({:.2f} x {:.2f} x {:.2f} m; a room fills at least {:.0f} "
+      "%), "
+      "so it is the inside of an "
+      "object (a radiator, a cabinet), not the room; close the mesh (add the missing ceiling, wall "
+      "or floor faces), or pass --seed X Y Z inside the room if the room is that small part",
+      source, res, static_cast<double>(room_voxels) * res * res * res, 100.0 * fraction,
+      bounds_m.x(), bounds_m.y(), bounds_m.z(), min_fraction * 100.0);
+}
+
+}  // namespace
+
 Expected<VoxelizedMesh> voxelizeMesh(const TriangleMesh& mesh,
                                      const acoustics::MaterialAssignment& assignment,
                                      const VoxelizeOptions& options) {
@@ -102,24 +273,19 @@ Expected<VoxelizedMesh> voxelizeMesh(const TriangleMesh& mesh,
     categories[m] = *c;
     out.stats.material_categories.emplace_back(mesh.material_names[m], *c);
   }
-  for (const auto& v : mesh.vertices) {
-    if (!v.allFinite()) return makeError("{}: a vertex is not finite", mesh.source);
-    if ((v.cwiseAbs().array() > 1e6 * res).any()) {
-      return makeError("{}: vertex ({}, {}, {}) is too far from the origin for {} m voxels",
-                       mesh.source, v.x(), v.y(), v.z(), res);
-    }
-  }
+  const auto vertices_m = verticesInMetres(mesh, options);
+  if (!vertices_m) return vertices_m.error();
+  if (Status s = checkGridSize(mesh, *vertices_m, options); !s) return s.error();
 
   map::VoxelMap& m = out.map;
-  const float occupied = m.model().clamp_max;
   const double inv = 1.0 / res;
   for (const auto& t : mesh.triangles) {
     ++out.stats.triangles;
     // Voxel units (key space): boxes are [k, k + 1) exactly, so a wall on a voxel boundary in
     // metres (x = 4.0 at 5 cm) lands on an integer and the half-open rule decides, not rounding.
-    const Eigen::Vector3d a = mesh.vertices[t.vertices[0]] * inv;
-    const Eigen::Vector3d b = mesh.vertices[t.vertices[1]] * inv;
-    const Eigen::Vector3d c = mesh.vertices[t.vertices[2]] * inv;
+    const Eigen::Vector3d a = (*vertices_m)[t.vertices[0]] * inv;
+    const Eigen::Vector3d b = (*vertices_m)[t.vertices[1]] * inv;
+    const Eigen::Vector3d c = (*vertices_m)[t.vertices[2]] * inv;
     const Eigen::Vector3d n = (b - a).cross(c - a);
     if (n.norm() < 1e-12) {
       ++out.stats.degenerate_triangles;
@@ -135,44 +301,7 @@ Expected<VoxelizedMesh> voxelizeMesh(const TriangleMesh& mesh,
                static_cast<std::uint8_t>((ca.g + cb.g + cc.g + 1) / 3),
                static_cast<std::uint8_t>((ca.b + cb.b + cc.b + 1) / 3)};
     }
-    const Eigen::Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
-    const map::VoxelKey klo = map::pointToKey(lo, 1.0), khi = map::pointToKey(hi, 1.0);
-    // Walk the columns along the normal's dominant axis; in each, only the voxels the plane can
-    // reach (a few), not the whole bounding box (huge for a large tilted triangle).
-    int axis = 0;
-    n.cwiseAbs().maxCoeff(&axis);
-    const int u = (axis + 1) % 3, w = (axis + 2) % 3;
-    // One voxel of slack on each side: the separating-axis test decides, not the rounding of
-    // a coordinate that lies exactly on a voxel boundary.
-    const std::array<int, 3> klo_a = {klo.x - 1, klo.y - 1, klo.z - 1},
-                             khi_a = {khi.x + 1, khi.y + 1, khi.z + 1};
-    const double nd = n.dot(a);
-    for (int ku = klo_a[u]; ku <= khi_a[u]; ++ku) {
-      for (int kw = klo_a[w]; kw <= khi_a[w]; ++kw) {
-        // Plane height along `axis` at the column's 4 corners bounds the voxels to test.
-        double zmin = std::numeric_limits<double>::infinity(), zmax = -zmin;
-        for (int cu = 0; cu <= 1; ++cu)
-          for (int cw = 0; cw <= 1; ++cw) {
-            const double pu = ku + cu, pw = kw + cw;
-            const double z = (nd - n[u] * pu - n[w] * pw) / n[axis];
-            zmin = std::min(zmin, z);
-            zmax = std::max(zmax, z);
-          }
-        const int k0 = std::max(klo_a[axis], map::coordToKey(zmin, 1.0) - 1);
-        const int k1 = std::min(khi_a[axis], map::coordToKey(zmax, 1.0) + 1);
-        for (int ka = k0; ka <= k1; ++ka) {
-          std::array<int, 3> key{};
-          key[axis] = ka;
-          key[u] = ku;
-          key[w] = kw;
-          const map::VoxelKey k{key[0], key[1], key[2]};
-          if (!triangleOverlapsBox(a, b, c, Eigen::Vector3d(k.x + 0.5, k.y + 0.5, k.z + 0.5), 0.5))
-            continue;
-          m.setLogOdds(k, occupied);
-          m.addObservation(k, has_color ? &color : nullptr, category);
-        }
-      }
-    }
+    rasterizeTriangle(a, b, c, category, has_color ? &color : nullptr, m);
   }
   out.stats.occupied_voxels = m.stats().occupied_voxels;
   if (out.stats.occupied_voxels == 0)
@@ -186,31 +315,9 @@ Expected<VoxelizedMesh> voxelizeMesh(const TriangleMesh& mesh,
   const float free_log_odds = m.model().clamp_min;
   if (options.fill_interior) {
     // Label the enclosed components; the room is the largest (or the seed's).
-    std::vector<std::uint32_t> label(g.size(), 0);
-    std::vector<std::size_t> sizes{0};
-    std::vector<std::size_t> stack;
-    for (std::size_t i = 0; i < g.size(); ++i) {
-      if (label[i] || outside[i] || g.occupied(i)) continue;
-      const auto id = static_cast<std::uint32_t>(sizes.size());
-      sizes.push_back(0);
-      label[i] = id;
-      stack.push_back(i);
-      while (!stack.empty()) {
-        const std::size_t j = stack.back();
-        stack.pop_back();
-        ++sizes[id];
-        const auto cell = g.cellOf(j);
-        for (const auto& d : acoustics::kFaceDirections) {
-          const int x = cell[0] + d[0], y = cell[1] + d[1], z = cell[2] + d[2];
-          if (!g.inside(x, y, z)) continue;
-          const std::size_t q = g.index(x, y, z);
-          if (!label[q] && !outside[q] && !g.occupied(q)) {
-            label[q] = id;
-            stack.push_back(q);
-          }
-        }
-      }
-    }
+    const Components comps = enclosedComponents(g, outside);
+    const auto& label = comps.label;
+    const auto& sizes = comps.sizes;
     out.stats.enclosed_components = sizes.size() - 1;
     std::uint32_t room = 0;
     if (options.seed_W) {
@@ -234,10 +341,14 @@ Expected<VoxelizedMesh> voxelizeMesh(const TriangleMesh& mesh,
       }
       if (room == 0 && !options.outside_free) {
         return makeError(
-            "{}: the mesh encloses no space at {} m resolution (is it closed? try a finer "
-            "resolution, "
-            "or mark the outside free for a single object)",
+            "{}: the mesh is not closed: it encloses no space at {} m resolution (close it, try a "
+            "finer resolution, or mark the outside free for a single object)",
             mesh.source, res);
+      }
+      if (room != 0 && !options.outside_free) {
+        if (Status s = checkRoomIsPlausible(mesh.source, m, sizes[room], options.min_room_fraction);
+            !s)
+          return s.error();
       }
     }
     for (std::size_t i = 0; room != 0 && i < g.size(); ++i) {

@@ -234,6 +234,46 @@ printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nusemtl concrete\nf 1 3 2\nf 1 2 4\nf
 keep_intact "voxelize -o over the mesh" tet.obj "sonomap: error: -o tet.obj is the same file as the input <mesh> tet.obj: refusing to overwrite an input" voxelize tet.obj -o tet.obj
 printf '{}' >db.json  # checked before it is read
 keep_intact "voxelize -o over the material database" db.json "sonomap: error: -o ./db.json is the same file as the input --materials db.json: refusing to overwrite an input" voxelize tet.obj --materials db.json -o ./db.json
+# The seminar room of issue 14 (6.19 x 8.59 x 2.99 m, a closed radiator inside) as OBJ boxes.
+room_obj() {  # room_obj <out> <mesh units per m> <ceiling material or "none"> <-x wall material>
+  python3 - "$@" <<'PY'
+import sys
+out, k, ceiling, wall = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4]
+def box(lo, hi, mats, base):
+    s = "".join("v %g %g %g\n" % tuple((hi if i >> a & 1 else lo)[a] * k for a in range(3)) for i in range(8))
+    for q, m in zip([(0, 2, 6, 4), (1, 5, 7, 3), (0, 4, 5, 1), (2, 3, 7, 6), (0, 1, 3, 2), (4, 6, 7, 5)], mats):
+        if m != "none":
+            s += "usemtl %s\nf %d %d %d %d\n" % ((m,) + tuple(base + i for i in q))
+    return s
+room = box((0, 0, 0), (6.19, 8.59, 2.99), [wall, "concrete", "concrete", "concrete", "linoleum", ceiling], 1)
+open(out, "w").write(room + box((1.0, 0.05, 0.2), (2.5, 0.15, 0.8), ["wood"] * 6, 9))
+PY
+}
+room_obj open.obj 1 none concrete
+expect_error "open mesh: a radiator is not the room" "sonomap: error: open.obj: the mesh is not closed at 0.05 m resolution: its largest enclosed space (0.04 m3) fills only 0.025 % of its bounding box (6.20 x 8.60 x 3.00 m; a room fills at least 25 %), so it is the inside of an object (a radiator, a cabinet), not the room; close the mesh (add the missing ceiling, wall or floor faces), or pass --seed X Y Z inside the room if the room is that small part" voxelize open.obj -o v.smap
+room_obj mm.obj 1000 plywood concrete
+expect_error "mesh in millimetres" "sonomap: error: mm.obj: bounds 6190 x 8590 x 2990 m need 1.27e+15 voxels (7.88e+10 on the surface) at 0.05 m, more than the 6e+08 (5e+07 on the surface) a map can hold: is the mesh in millimetres? use --scale 0.001" voxelize mm.obj -o v.smap
+if "$bin" voxelize mm.obj --scale 0.001 -o mm.smap >/dev/null 2>&1 &&
+  "$bin" acoustics mm.smap --json | python3 -c 'import json, sys; v = json.load(sys.stdin)["volume_m3"]; sys.exit(not 150 < v < 165)'; then
+  ok "voxelize --scale 0.001 reads the millimetre mesh in metres"
+else
+  fail "voxelize --scale 0.001 reads the millimetre mesh in metres"
+fi
+# Your own database with a partial assignment: voxelize and acoustics check the same way.
+row='"absorption": [null, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, null]'
+printf '{"materials": [{"name": "concrete", %s}, {"name": "linoleum", %s}, {"name": "plywood", %s}, {"name": "wood", %s}]}' "$row" "$row" "$row" "$row" >mine.json
+printf '{"categories": {"wall": "concrete", "floor": "linoleum", "ceiling": "plywood"}}' >partial.json
+room_obj window.obj 1 plywood window
+expect_error "partial assignment (voxelize)" "sonomap: error: partial.json: category 'window' is not listed, so it keeps the paper's material 'thick glass', which is not in mine.json (window.obj has window surfaces); list \"window\" with a material of mine.json in partial.json" voxelize window.obj --materials mine.json --assignment partial.json -o v.smap
+"$bin" voxelize window.obj -o window.smap >/dev/null 2>&1
+expect_error "partial assignment (acoustics)" "sonomap: error: partial.json: category 'window' is not listed, so it keeps the paper's material 'thick glass', which is not in mine.json (window.smap has window surfaces); list \"window\" with a material of mine.json in partial.json" acoustics window.smap --materials mine.json --assignment partial.json
+room_obj closed.obj 1 plywood concrete
+if "$bin" voxelize closed.obj --materials mine.json --assignment partial.json -o closed.smap >/dev/null 2>&1 &&
+  "$bin" acoustics closed.smap --materials mine.json --assignment partial.json >/dev/null 2>&1; then
+  ok "partial assignment covering the map's categories (voxelize and acoustics)"
+else
+  fail "partial assignment covering the map's categories (voxelize and acoustics)"
+fi
 
 # --- images and models (segment) -----------------------------------------------------------------
 expect_error "missing image" "sonomap: error: nope.png: image file not found" segment nope.png -o l.png

@@ -79,6 +79,8 @@ class MaterialDatabase {
 /// The material of each acoustic category (index = category id).
 struct MaterialAssignment {
   std::array<std::string, kNumCategories> material_names;
+  /// Categories the assignment file names; the others keep the paper's material.
+  std::array<bool, kNumCategories> listed{};
 
   /// The paper's Table 1 (core/category.hpp kCategoryDefaultMaterial).
   [[nodiscard]] static MaterialAssignment paperDefault();
@@ -91,6 +93,15 @@ struct MaterialAssignment {
                                                           const MaterialDatabase& database);
   /// Checks that every assigned material exists in `database`.
   [[nodiscard]] Status validate(const MaterialDatabase& database, const std::string& what) const;
+  /// Checks the material of every category in `used` (those a map or mesh has) exists in
+  /// `database`. A category not listed keeps the paper's material, which a user's database may
+  /// lack: errors name `assignment_what` (the file), the category, the material, `database_what`
+  /// and `user` (what has that category, e.g. the map file).
+  [[nodiscard]] Status checkUsedCategories(const MaterialDatabase& database,
+                                           const std::array<bool, kNumCategories>& used,
+                                           const std::string& assignment_what,
+                                           const std::string& database_what,
+                                           const std::string& user) const;
 };
 
 /// SONOMAP_DATA_DIR/materials/materials.json and .../category_materials.json.

@@ -9,6 +9,7 @@
 // The map stores categories, so a mesh material name must be a category name ("wall") or the
 // material assigned to a category ("concrete" -> wall).
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,6 +24,8 @@ namespace sonomap::exporting {
 
 struct VoxelizeOptions {
   double resolution_m = 0.05;
+  /// Metres per mesh unit (0.001 for a mesh in millimetres).
+  double scale_m_per_unit = 1.0;
   /// Used for faces whose material name resolves to nothing (and for faces without one); empty:
   /// such faces are an error.
   std::string default_material;
@@ -32,6 +35,13 @@ struct VoxelizeOptions {
   std::optional<Eigen::Vector3d> seed_W;
   /// Also mark the outside (within the bounds) free, for single objects rather than rooms.
   bool outside_free = false;
+  /// Without a seed, the largest enclosed component is the room only if it fills at least this
+  /// fraction of the mesh's bounding box; else the mesh is reported as not closed.
+  double min_room_fraction = 0.25;
+  /// Refuse meshes whose bounds need a denser grid than this (the analysis' grid limit).
+  std::size_t max_grid_voxels = 600'000'000;
+  /// Refuse meshes whose surface would occupy more voxels than this (~50 bytes each).
+  std::size_t max_surface_voxels = 50'000'000;
   map::OccupancyOptions occupancy;
 };
 

@@ -150,6 +150,30 @@ TEST(AcousticsMaterials, BadAssignmentsNameTheFileLineAndProblem) {
   EXPECT_EQ(missing.error().message, "/nonexistent/assign.json: cannot open the file");
 }
 
+TEST(AcousticsMaterials, PartialAssignmentIsCheckedOnTheCategoriesInUse) {
+  // Your own database without the paper's materials, and an assignment listing only some
+  // categories: the others keep the paper's material, fine until a map or mesh has them.
+  const std::string row = "[null, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, null]";
+  auto db = MaterialDatabase::parse("{\"materials\": [{\"name\": \"a\", \"absorption\": " + row +
+                                        "}, {\"name\": \"b\", \"absorption\": " + row + "}]}",
+                                    "mine.json");
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  auto a = MaterialAssignment::parse(R"({"categories": {"wall": "a", "floor": "b"}})",
+                                     "partial.json", *db);
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  EXPECT_TRUE(a->listed[0] && a->listed[1] && !a->listed[3]);
+  std::array<bool, kNumCategories> used{};
+  used[0] = used[1] = true;
+  EXPECT_TRUE(a->checkUsedCategories(*db, used, "partial.json", "mine.json", "room.smap"));
+  used[3] = true;  // window
+  const Status s = a->checkUsedCategories(*db, used, "partial.json", "mine.json", "room.smap");
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().message,
+            "partial.json: category 'window' is not listed, so it keeps the paper's material "
+            "'thick glass', which is not in mine.json (room.smap has window surfaces); list "
+            "\"window\" with a material of mine.json in partial.json");
+}
+
 TEST(AcousticsMaterials, BadDatabasesAreRejectedWithTheRowAndLine) {
   const std::string head =
       "{\"bands_hz\": [63, 125, 250, 500, 1000, 2000, 4000, 8000],\n\"materials\": [\n";

@@ -75,6 +75,26 @@ TEST(AcousticsRoom, UserAssignmentChangesTheResult) {
             std::string::npos);
 }
 
+TEST(AcousticsRoom, OwnDatabaseNeedsMaterialsOnlyForTheMapsCategories) {
+  // A database with only the shoebox's three materials: the other categories' paper materials
+  // are missing from it, which must not matter for a map without those categories.
+  MaterialDatabase mine;
+  for (const char* name : {"concrete", "linoleum", "plywood"})
+    ASSERT_TRUE(mine.add(*db().find(name), "mine.json"));
+  test::ShoeboxSpec s;
+  s.nx = s.ny = s.nz = 20;
+  auto r = analyzeRoom(test::makeShoebox(s), mine, MaterialAssignment::paperDefault());
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->materials.size(), 3u);
+  s.ceiling = 3;  // a glass ceiling: window, whose thick glass the database lacks
+  auto glass = analyzeRoom(test::makeShoebox(s), mine, MaterialAssignment::paperDefault());
+  ASSERT_FALSE(glass.ok());
+  EXPECT_NE(glass.error().message.find("category 'window' is not listed, so it keeps the paper's "
+                                       "material 'thick glass'"),
+            std::string::npos)
+      << glass.error().message;
+}
+
 TEST(AcousticsRoom, UnknownSurfacesAbsorbLikeTheKnownOnesOrAsTold) {
   test::ShoeboxSpec s;
   s.nx = s.ny = s.nz = 40;

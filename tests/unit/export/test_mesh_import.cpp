@@ -182,6 +182,96 @@ TEST(MeshImport, OpenMeshEnclosesNothingAndSaysSo) {
   EXPECT_GT(obj->stats.outside_voxels, 0u);
 }
 
+// The seminar room of issue 14: 6.19 x 8.59 x 2.99 m, with a closed 1.5 x 0.1 x 0.6 m radiator.
+std::string seminarRoom(bool with_ceiling, double mesh_units_per_m = 1.0) {
+  const Eigen::Vector3d room = Eigen::Vector3d(6.19, 8.59, 2.99) * mesh_units_per_m;
+  std::string obj = objBox(Eigen::Vector3d::Zero(), room,
+                           {"wall", "wall", "wall", "wall", "floor", "ceiling"}, 1);
+  if (!with_ceiling) obj.erase(obj.rfind("usemtl ceiling"));
+  const Eigen::Vector3d r0 = Eigen::Vector3d(1.0, 0.05, 0.2) * mesh_units_per_m;
+  const Eigen::Vector3d r1 = Eigen::Vector3d(2.5, 0.15, 0.8) * mesh_units_per_m;
+  return obj + objBox(r0, r1, {"wood", "wood", "wood", "wood", "wood", "wood"}, 9);
+}
+
+Expected<VoxelizedMesh> voxelizeObj(const std::string& obj_text, const std::string& name,
+                                    const VoxelizeOptions& o = {}) {
+  const fs::path path = tempDir() / name;
+  writeFile(path, obj_text);
+  auto mesh = readObj(path);
+  if (!mesh) return mesh.error();
+  return voxelizeMesh(*mesh, acoustics::MaterialAssignment::paperDefault(), o);
+}
+
+TEST(MeshImport, OpenRoomIsNotClosedRatherThanARadiatorRoom) {
+  // Ceiling faces deleted: the only enclosed space left is the radiator's inside (0.09 m3).
+  auto open = voxelizeObj(seminarRoom(false), "open_room.obj");
+  ASSERT_FALSE(open.ok());
+  const std::string& msg = open.error().message;
+  EXPECT_NE(msg.find((tempDir() / "open_room.obj").string() + ": the mesh is not closed"),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("close the mesh"), std::string::npos) << msg;
+  // The closed room is the room; the radiator's inside stays solid.
+  auto closed = voxelizeObj(seminarRoom(true), "closed_room.obj");
+  ASSERT_TRUE(closed.ok()) << closed.error().message;
+  EXPECT_EQ(closed->stats.enclosed_components, 2u);
+  const double res = 0.05;
+  EXPECT_GT(static_cast<double>(closed->stats.interior_voxels) * res * res * res, 150.0);
+  // A seed says where the room is, whatever its size.
+  VoxelizeOptions seeded;
+  seeded.seed_W = Eigen::Vector3d(1.75, 0.1, 0.5);
+  auto radiator = voxelizeObj(seminarRoom(false), "open_room.obj", seeded);
+  ASSERT_TRUE(radiator.ok()) << radiator.error().message;
+  EXPECT_LT(radiator->stats.interior_voxels, 1000u);
+}
+
+TEST(MeshImport, MeshTooLargeForTheResolutionIsRefusedFromItsBounds) {
+  // The room in millimetres read as metres: 1.3e15 voxels. Refused before rasterizing (it used
+  // to run for minutes and die with bad_alloc), naming the bounds and the likely unit.
+  auto mm = voxelizeObj(seminarRoom(true, 1000.0), "room_mm.obj");
+  ASSERT_FALSE(mm.ok());
+  const std::string& msg = mm.error().message;
+  EXPECT_NE(msg.find((tempDir() / "room_mm.obj").string() + ": bounds 6190 x 8590 x 2990 m need "
+                                                            "1.27e+15 voxels"),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("is the mesh in millimetres? use --scale 0.001"), std::string::npos) << msg;
+  VoxelizeOptions surface_only;  // no grid needed, but the surface alone is 7.8e10 voxels
+  surface_only.fill_interior = false;
+  EXPECT_FALSE(voxelizeObj(seminarRoom(true, 1000.0), "room_mm.obj", surface_only).ok());
+  VoxelizeOptions scaled;
+  scaled.scale_m_per_unit = 0.001;
+  auto metres = voxelizeObj(seminarRoom(true, 1000.0), "room_mm.obj", scaled);
+  ASSERT_TRUE(metres.ok()) << metres.error().message;
+  auto reference = voxelizeObj(seminarRoom(true), "closed_room.obj");
+  ASSERT_TRUE(reference.ok());
+  EXPECT_EQ(metres->stats.interior_voxels, reference->stats.interior_voxels);
+  scaled.scale_m_per_unit = -1.0;
+  EXPECT_FALSE(voxelizeObj(seminarRoom(true), "closed_room.obj", scaled).ok());
+}
+
+// Issue 14 item 5.4, not fixed: the acceptance test for sub-voxel surfaces. A one-layer binary
+// voxelization measures every box side as a whole number of voxels (the surface runs through
+// the boundary voxels' centres), so a 2.99 m side at 5 cm reads 59 or 60 voxels depending on the
+// offset (-1.3 % or +0.3 %), whatever rule picks the voxels: V is -2.5 % to +0.6 %, S -1.5 % to
+// +0.4 %. Passing needs the sub-voxel surface position stored in the map and used by
+// analyzeVolume / analyzeSurfaces (see docs/acoustics.md, Mesh import).
+TEST(MeshImport, DISABLED_BoxVolumeAndAreaDoNotDependOnTheGridOffset) {
+  const Eigen::Vector3d size(6.19, 8.59, 2.99);
+  const double volume = size.prod(),
+               area = 2 * (size.x() * size.y() + size.y() * size.z() + size.x() * size.z());
+  for (double offset_m : {0.0, 0.005, 0.0125, 0.025, 0.0375, 0.049}) {
+    SCOPED_TRACE(offset_m);
+    const Eigen::Vector3d o(offset_m, 0.7 * offset_m, 0.3 * offset_m);
+    const Analysis a = analyzeObj(
+        objBox(o, o + size, {"concrete", "concrete", "concrete", "concrete", "linoleum", "plywood"},
+               1),
+        0.05, "offset_box.obj");
+    EXPECT_NEAR(a.report.volume.volume_m3, volume, 0.01 * volume);
+    EXPECT_NEAR(a.report.surface_area_m2, area, 0.01 * area);
+  }
+}
+
 TEST(MeshImport, TriangleBoxOverlapIsExact) {
   const Eigen::Vector3d a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
   EXPECT_TRUE(triangleOverlapsBox(a, b, c, {0.25, 0.25, 0.0}, 0.1));
