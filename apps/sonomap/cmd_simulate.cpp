@@ -32,6 +32,7 @@ struct SimulateArgs {
   std::string unknown_material;
   double scattering = 0.1;
   double resolution_m = 0.05;  // meshes
+  double scale_m_per_unit = 1.0;
   std::size_t rays = 100'000;
   int order = 3;
   double duration_s = 2.0;
@@ -143,8 +144,10 @@ void runSimulate(const SimulateArgs& args) {
     const auto mesh = orFail(exporting::readMesh(args.input));
     exporting::VoxelizeOptions vo;
     vo.resolution_m = args.resolution_m;
+    vo.scale_m_per_unit = args.scale_m_per_unit;
     return orFail(exporting::voxelizeMesh(mesh, assignment, vo)).map;
   }();
+  checkAssignmentCovers(args.materials, db, assignment, mapCategories(m), args.input);
   simulation::SceneOptions so;
   so.default_scattering = args.scattering;
   so.unknown_material = args.unknown_material;
@@ -269,6 +272,8 @@ void registerSimulateCommand(CLI::App& app) {
   s->add_option("--scattering", a->scattering,
                 "Scattering of materials without scattering data (default 0.1)");
   s->add_option("--resolution", a->resolution_m, "Voxel size for a mesh input, m (default 0.05)");
+  s->add_option("--scale", a->scale_m_per_unit,
+                "Metres per mesh unit for a mesh input (0.001 for millimetres; default 1)");
   s->add_option("--rays", a->rays, "Rays per source (default 100000)");
   s->add_option("--order", a->order, "Image-source order (default 3)");
   s->add_option("--duration", a->duration_s, "Length of the response, s (default 2)");

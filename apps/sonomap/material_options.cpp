@@ -35,4 +35,19 @@ std::pair<acoustics::MaterialDatabase, acoustics::MaterialAssignment> loadMateri
   return {std::move(db), std::move(assignment)};
 }
 
+void checkAssignmentCovers(const MaterialArgs& args, const acoustics::MaterialDatabase& db,
+                           const acoustics::MaterialAssignment& assignment,
+                           const std::array<bool, kNumCategories>& used, const std::string& user) {
+  orFail(assignment.checkUsedCategories(db, used, assignmentPath(args).string(),
+                                        materialsPath(args).string(), user));
+}
+
+std::array<bool, kNumCategories> mapCategories(const map::VoxelMap& m) {
+  std::array<bool, kNumCategories> used{};
+  m.forEachOccupied([&](const map::VoxelView& v) {
+    if (v.material() < kNumCategories) used[v.material()] = true;
+  });
+  return used;
+}
+
 }  // namespace sonomap::app

@@ -100,21 +100,27 @@ Expected<AcousticScene> AcousticScene::build(const map::VoxelMap& map,
   scene.clearance_ = chebyshevClearance(g);
   scene.origin_m_ = Eigen::Vector3d(g.origin().x, g.origin().y, g.origin().z) * res;
 
-  // Materials: one per category, then the unknown surfaces' one.
+  const acoustics::SurfaceSummary surfaces = acoustics::analyzeSurfaces(g, options.surfaces);
+  scene.volume_ = acoustics::analyzeVolume(g);
+  scene.surface_area_m2_ = surfaces.total_area_m2;
+
+  // Materials: one per category, then the unknown surfaces' one. Only the categories the
+  // surfaces have need one (a partial assignment leaves the others unresolved).
+  std::array<bool, kNumCategories> used{};
+  for (const auto& v : surfaces.voxels)
+    if (v.category < kNumCategories) used[v.category] = true;
   for (int c = 0; c < kNumCategories; ++c) {
     const std::string& name = assignment.material_names[c];
     const acoustics::Material* m = database.find(name);
-    if (!m) {
+    if (!m && used[c]) {
       return makeError("category {} is assigned material '{}', which the database does not have",
                        categoryName(static_cast<std::uint8_t>(c)), name);
     }
     scene.materials_.push_back(
-        {m->name, m->analysisAbsorption(), meanScattering(*m, options.default_scattering)});
+        m ? SceneMaterial{m->name, m->analysisAbsorption(),
+                          meanScattering(*m, options.default_scattering)}
+          : SceneMaterial{name + " (not in the map)", {}, options.default_scattering});
   }
-
-  const acoustics::SurfaceSummary surfaces = acoustics::analyzeSurfaces(g, options.surfaces);
-  scene.volume_ = acoustics::analyzeVolume(g);
-  scene.surface_area_m2_ = surfaces.total_area_m2;
 
   if (!options.unknown_material.empty()) {
     const acoustics::Material* m = database.find(options.unknown_material);
