@@ -44,6 +44,7 @@ struct SimulateArgs {
   double humidity_percent = 50.0;
   double pressure_kpa = 101.325;
   bool no_air = false;
+  bool no_envelope = false;
 };
 
 /// "x,y,z" in metres.
@@ -89,11 +90,11 @@ std::string formatValue(double v, const char* format) {
 
 void printText(const simulation::SimulationResult& r, const simulation::AcousticScene& scene,
                const acoustics::RoomAcousticsReport& reference) {
-  std::printf("scene: %.3f m voxels, %zu planes, volume %.1f m3 (%s), surface %.1f m2\n",
+  std::printf("scene: %.3f m voxels, %zu planes, volume %.1f m3, surface %.1f m2, %s",
               scene.resolution_m(), scene.planes().size(), scene.volume().volume_m3,
-              scene.volume().method == acoustics::VolumeMethod::kEnclosed ? "enclosed"
-                                                                          : "observed free space",
-              scene.surfaceArea_m2());
+              scene.surfaceArea_m2(), scene.closure().c_str());
+  if (scene.inferredCells() > 0) std::printf(" (%zu voxels inferred)", scene.inferredCells());
+  std::printf("\n");
   for (std::size_t s = 0; s < r.ray_tracing.size(); ++s) {
     const auto& st = r.ray_tracing[s];
     std::printf(
@@ -151,9 +152,11 @@ void runSimulate(const SimulateArgs& args) {
   simulation::SceneOptions so;
   so.default_scattering = args.scattering;
   so.unknown_material = args.unknown_material;
+  so.envelope.enabled = !args.no_envelope;
   const auto scene = orFail(simulation::AcousticScene::build(m, db, assignment, so));
   acoustics::RoomAcousticsOptions ro;
   ro.unknown_material = args.unknown_material;
+  ro.envelope.enabled = !args.no_envelope;
   ro.reverberation.atmosphere = options.atmosphere;
   ro.reverberation.air_absorption = options.air_absorption;
   const auto reference = orFail(acoustics::analyzeRoom(m, db, assignment, ro));
@@ -286,6 +289,8 @@ void registerSimulateCommand(CLI::App& app) {
   s->add_option("--humidity", a->humidity_percent, "Relative humidity, % (default 50)");
   s->add_option("--pressure", a->pressure_kpa, "Air pressure, kPa (default 101.325)");
   s->add_flag("--no-air", a->no_air, "Leave out air absorption");
+  s->add_flag("--no-envelope", a->no_envelope,
+              "Do not close an open scan with its room envelope (sound leaves through its holes)");
   s->callback([a] { runSimulate(*a); });
 }
 

@@ -89,6 +89,21 @@ Expected<AcousticScene> AcousticScene::build(const map::VoxelMap& map,
     if (!grid) return grid.error();
     scene.grid_ = std::move(grid).value();
   }
+  if (acoustics::analyzeVolume(scene.grid_).method == acoustics::VolumeMethod::kEnclosed) {
+    scene.closure_ = "closed";
+  } else if (!options.envelope.enabled) {
+    scene.closure_ = "open: the envelope is off";
+  } else {
+    const auto open_surfaces = acoustics::analyzeSurfaces(scene.grid_, options.surfaces);
+    auto envelope = acoustics::buildRoomEnvelope(scene.grid_, open_surfaces, options.envelope);
+    if (envelope) {
+      scene.grid_ = std::move(envelope->closed);
+      for (const std::uint8_t i : envelope->inferred) scene.inferred_cells_ += i;
+      scene.closure_ = "envelope";
+    } else {
+      scene.closure_ = "open: " + envelope.error().message;
+    }
+  }
   const auto& g = scene.grid_;
   if (g.size() > options.max_cells) {
     return makeError(

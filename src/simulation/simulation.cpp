@@ -149,6 +149,8 @@ std::string simulationToJson(const SimulationResult& result, const AcousticScene
       {"volume_method",
        scene.volume().method == acoustics::VolumeMethod::kEnclosed ? "enclosed" : "observed_free"},
       {"surface_area_m2", scene.surfaceArea_m2()},
+      {"closure", scene.closure()},
+      {"inferred_cells", scene.inferredCells()},
       {"materials", materials}};
   j["sources"] = json::array();
   for (const auto& s : result.sources) j["sources"].push_back(vec(s));

@@ -23,3 +23,9 @@ set_tests_properties(Cli.MapPipeline PROPERTIES LABELS cli TIMEOUT 900)
 add_test(NAME Cli.Eval
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_eval_cli.sh $<TARGET_FILE:sonomap> ${PROJECT_SOURCE_DIR}/../shared)
 set_tests_properties(Cli.Eval PROPERTIES LABELS cli TIMEOUT 600)
+
+# sonomap simulate: a box mesh against its analytic images, a demo scan closed by its envelope,
+# the WAV and JSON outputs, bad input (docs/simulation.md).
+add_test(NAME Cli.Simulate
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_simulate_cli.sh $<TARGET_FILE:sonomap>)
+set_tests_properties(Cli.Simulate PROPERTIES LABELS cli TIMEOUT 600)

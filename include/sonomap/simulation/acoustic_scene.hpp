@@ -18,6 +18,7 @@
 
 #include "sonomap/acoustics/material_database.hpp"
 #include "sonomap/acoustics/occupancy_grid.hpp"
+#include "sonomap/acoustics/room_envelope.hpp"
 #include "sonomap/acoustics/surface_analysis.hpp"
 #include "sonomap/core/error.hpp"
 #include "sonomap/map/voxel_map.hpp"
@@ -30,6 +31,9 @@ using acoustics::kNumAnalysisBands;
 struct SceneOptions {
   acoustics::OccupancyGridOptions grid;
   acoustics::SurfaceOptions surfaces;
+  /// A scan that is not closed is closed by its room envelope (acoustics/room_envelope.hpp), so
+  /// that rays do not leave through the holes of the scan; off: holes let sound out.
+  acoustics::EnvelopeOptions envelope;
   /// Scattering coefficient of materials without scattering data (ISO 17497-1 s; 0 specular,
   /// 1 Lambertian). 0.1 is the usual choice for plane, smooth room surfaces.
   double default_scattering = 0.1;
@@ -121,6 +125,10 @@ class AcousticScene {
   /// The room volume and surface area the acoustic analysis finds (for Eyring references).
   [[nodiscard]] const acoustics::VolumeSummary& volume() const { return volume_; }
   [[nodiscard]] double surfaceArea_m2() const { return surface_area_m2_; }
+  /// How the scene was closed: "closed" (the map was), "envelope" (closed by the room envelope,
+  /// inferredCells() cells added) or "open: <why the envelope failed or was off>".
+  [[nodiscard]] const std::string& closure() const { return closure_; }
+  [[nodiscard]] std::size_t inferredCells() const { return inferred_cells_; }
 
  private:
   acoustics::OccupancyGrid grid_;
@@ -134,6 +142,8 @@ class AcousticScene {
   std::vector<std::uint8_t> clearance_;
   acoustics::VolumeSummary volume_;
   double surface_area_m2_ = 0.0;
+  std::string closure_;
+  std::size_t inferred_cells_ = 0;
   Eigen::Vector3d origin_m_ = Eigen::Vector3d::Zero();  ///< world position of cell (0,0,0)'s corner
 };
 
