@@ -177,7 +177,8 @@ void registerCrfCommands(CLI::App& app) {
   crf->add_option("--labels", crf_args->labels, "Number of labels (planes in the unary), 1-255")
       ->required();
   crf->add_option("--iterations", crf_args->iterations, "Mean-field iterations")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100));
   crf->add_flag("--lab", crf_args->lab, "Bell et al. 2015 CIELAB pairwise term instead of RGB");
   crf->add_option("-o,--output", crf_args->output, "Output 8-bit arg-max label PNG")->required();
   crf->callback([crf_args] { runCrf(*crf_args); });
@@ -190,7 +191,8 @@ void registerCrfCommands(CLI::App& app) {
                         "640x480 color image (default: a synthetic room image)");
   bench_crf->add_option("--labels", bench_args->labels, "Labels")->capture_default_str();
   bench_crf->add_option("--iterations", bench_args->iterations, "Mean-field iterations")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100));
   bench_crf->add_option("--repetitions", bench_args->repetitions, "Timed runs (after a warm-up)")
       ->capture_default_str();
   bench_crf->add_flag("--lab", bench_args->lab, "LAB pairwise term");

@@ -14,6 +14,7 @@
 #include "sonomap/io/frame_source.hpp"
 #include "sonomap/map/map_file.hpp"
 #include "sonomap/pipeline/checkpoint.hpp"
+#include "sonomap/pipeline/output_folder.hpp"
 #include "sonomap/pipeline/realtime_mapping.hpp"
 
 namespace sonomap::app {
@@ -85,11 +86,20 @@ void runMap(const MapArgs& args) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) fail(makeError("{}: cannot create output directory: {}", dir.string(), ec.message()));
+  // Held until the process ends: a second run into the folder is refused, not mixed in.
+  const auto lock = orFail(pipeline::OutputFolderLock::acquire(dir));
   if (!args.resume && !args.fresh && fs::exists(dir / pipeline::kCheckpointFile)) {
     fail(
         makeError("{} holds the checkpoint of an interrupted run: pass --resume to continue it, "
                   "or --fresh to start over",
                   (dir / pipeline::kCheckpointFile).string()));
+  }
+  if (!args.resume) {
+    // An earlier run's report or renders must not end up beside this run's map.
+    if (const std::size_t old = pipeline::removeOutputs(dir, mapOutputNames()); old > 0) {
+      std::fprintf(stderr, "sonomap map: removed %zu output file(s) of an earlier run in %s\n", old,
+                   dir.c_str());
+    }
   }
   if (const std::size_t stale = pipeline::removeStaleTemporaries(dir); stale > 0) {
     std::fprintf(stderr, "sonomap map: removed %zu partial file(s) left by an interrupted write\n",
@@ -111,7 +121,11 @@ void runMap(const MapArgs& args) {
     std::fprintf(stderr, "sonomap map: resuming at frame position %zu from %s\n", range.first,
                  (dir / checkpoint->first.map_file).c_str());
   }
-  const FrameRange clipped = orFail(pipeline::clipRange(range, source->size()));
+  // Interrupted while writing its outputs: every frame is in the checkpoint, only the outputs
+  // are left to write.
+  const bool all_integrated = checkpoint && range.first >= std::min(requested.last, source->size());
+  const FrameRange clipped = all_integrated ? FrameRange{range.first, range.first}
+                                            : orFail(pipeline::clipRange(range, source->size()));
 
   io::CloudOptions cloud;
   cloud.stride_px = config.input.stride_px;
@@ -163,7 +177,9 @@ void runMap(const MapArgs& args) {
     options.after_frame = write_checkpoint;
     options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
   };
-  if (config.realtime.enabled) {
+  if (all_integrated) {
+    notes.push_back("every frame was integrated before the interruption: outputs written only");
+  } else if (config.realtime.enabled) {
     pipeline::RealtimeOptions options;
     set_common(options);
     options.keyframes = {config.realtime.keyframe_interval, config.realtime.keyframe_translation_m,

@@ -414,7 +414,8 @@ void registerRenderCommands(CLI::App& app) {
                  "Use the dataset's ground-truth categories instead of a CNN (synthetic data)");
   fcmd->add_flag("--lab", fargs->lab, "CRF pairwise term in CIELAB instead of RGB");
   fcmd->add_option("--crf-iterations", fargs->crf_iterations, "Mean-field iterations")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100));
   fcmd->add_option("--size", fargs->size,
                    "Projected image size WIDTHxHEIGHT, or sensor (the camera's own size)")
       ->capture_default_str();

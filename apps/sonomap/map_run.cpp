@@ -198,6 +198,13 @@ pipeline::CloudLabeler PerceptionLabeling::labeler(std::set<std::size_t> render_
   };
 }
 
+std::vector<std::string> mapOutputNames() {
+  return {
+      "map.smap",       "map.ply",       "map_material.ply", "map.ot",      "map_material.ot",
+      "map.glb",        "map.gltf",      "map.obj",          "map.mtl",     "map.materials.json",
+      "acoustics.json", "map_color.png", "map_material.png", "config.yaml", "frames/frame_*.png"};
+}
+
 Eigen::Vector3d sceneUp(const Eigen::Vector3d& camera_up_sum_W) {
   const double n = camera_up_sum_W.norm();
   return n > 1e-6 ? Eigen::Vector3d(camera_up_sum_W / n) : Eigen::Vector3d::UnitZ();

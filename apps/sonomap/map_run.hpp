@@ -78,6 +78,10 @@ struct MapOutputs {
     const map::VoxelMap& map, const pipeline::MapConfig::Output& output,
     const std::filesystem::path& dir, const Eigen::Vector3d& up_W = Eigen::Vector3d::UnitZ());
 
+/// Every file a mapping run may write into its folder (writeMapOutputs, config.yaml, the frame
+/// figures), for clearing an earlier run's outputs; "frames/frame_*.png" matches by prefix.
+[[nodiscard]] std::vector<std::string> mapOutputNames();
+
 /// The unit direction of a sum of camera up vectors; +z if it is (near) zero.
 [[nodiscard]] Eigen::Vector3d sceneUp(const Eigen::Vector3d& camera_up_sum_W);
 

@@ -114,4 +114,46 @@ check "checkpoint removed after the resumed run" test ! -e "$tmp/killed/checkpoi
 check "no temporary file left" test -z "$(ls -A "$tmp/killed" | grep '\.tmp\.')"
 check "resume without a checkpoint" expect_error "no checkpoint to resume from" "$bin" "${run[@]}" -o "$tmp/whole" --resume
 
+# A failure while the outputs are written (here map.glb is a folder; a full disk ends alike) after
+# the last checkpoint: --resume writes the outputs without mapping again.
+short=(map synthetic:office:10 --no-labels --stride 4 --max-depth 10 --threads 1 --checkpoint-every 5
+  --no-renders)
+mkdir -p "$tmp/final/map.glb"
+"$bin" "${short[@]}" -o "$tmp/final" >/dev/null 2>&1
+check "a run whose output writing fails exits 1 and keeps its checkpoint" \
+  test $? -eq 1 -a -e "$tmp/final/checkpoint.yaml"
+rmdir "$tmp/final/map.glb"
+"$bin" "${short[@]}" -o "$tmp/final" --resume >"$tmp/final.txt" 2>&1
+check "resume after a failure in the final writes finishes the outputs" \
+  bash -c 'test -s "$0/map.glb" && test -s "$0/acoustics.json" && test ! -e "$0/checkpoint.yaml"' "$tmp/final"
+check "... saying that only the outputs were left" grep -q "outputs written only" "$tmp/final.txt"
+"$bin" "${short[@]}" -o "$tmp/short" >/dev/null 2>&1
+check "... and its map equals an uninterrupted run's" cmp -s "$tmp/short/map.smap" "$tmp/final/map.smap"
+
+# A second run into a folder that a live run is writing is refused (no mixed outputs).
+"$bin" "${run[@]}" -o "$tmp/busy" >/dev/null 2>&1 &
+busy=$!
+for _ in $(seq 100); do [ -s "$tmp/busy/.sonomap-lock" ] && break; sleep 0.05; done
+check "a second writer into a busy folder is refused, naming the first" \
+  expect_error "is being written by another sonomap run (pid $busy)" "$bin" "${short[@]}" -o "$tmp/busy"
+wait "$busy"
+check "... and the first run finishes" test -s "$tmp/busy/map.smap"
+
+# A new run clears the outputs an earlier run left that it does not write itself.
+mkdir -p "$tmp/old/frames"
+echo stale >"$tmp/old/acoustics.json"
+echo stale >"$tmp/old/frames/frame_000003.png"
+echo mine >"$tmp/old/notes.txt"
+printf 'output:\n  acoustics: false\n' >"$tmp/noacoustics.yaml"
+"$bin" "${short[@]}" -o "$tmp/old" --config "$tmp/noacoustics.yaml" >"$tmp/old.txt" 2>&1
+check "an earlier run's report and frame figures are removed" \
+  bash -c 'test ! -e "$0/acoustics.json" && test ! -e "$0/frames/frame_000003.png"' "$tmp/old"
+check "... other files stay" test -s "$tmp/old/notes.txt"
+chmod 555 "$tmp/old"
+if [ "$(id -u)" -ne 0 ]; then
+  check "a read-only output folder is refused before mapping" \
+    expect_error "cannot write to the output folder: Permission denied" "$bin" "${short[@]}" -o "$tmp/old"
+fi
+chmod 755 "$tmp/old"
+
 summary
