@@ -1,7 +1,9 @@
 // `sonomap view <dir>`: serves the web viewer (web/dist, built with `npm run build` in web/) and a
 // map folder (map.glb + acoustics.json) on localhost over HTTP/1.1, prints the URL, and runs until
 // SIGINT/SIGTERM. A small static file server on POSIX sockets: GET/HEAD only, one thread per
-// connection, `Connection: close`, paths percent-decoded and confined to their root.
+// connection, `Connection: close`, paths percent-decoded and confined to their root. One virtual
+// file, /map-files.json, says which of the viewer's files the map folder has (so the viewer never
+// requests a missing optional file such as simulation.json).
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -179,6 +181,24 @@ std::optional<fs::path> resolveFile(const fs::path& root, const std::vector<std:
   return canonical;
 }
 
+// The files the viewer reads from a map folder; /map-files.json lists those present.
+constexpr std::array<std::string_view, 4> kViewerMapFiles = {"map.glb", "map.gltf",
+                                                             "acoustics.json", "simulation.json"};
+
+// {"files": [...]}: the entries of kViewerMapFiles that a GET of /map/<name> would serve.
+std::string mapFilesJson(const fs::path& map_root) {
+  std::string body = "{\"files\": [";
+  bool first = true;
+  for (const std::string_view name : kViewerMapFiles) {
+    bool forbidden = false;
+    if (!resolveFile(map_root, {std::string(name)}, 0, forbidden)) continue;
+    body += fmt::format("{}\"{}\"", first ? "" : ", ", name);
+    first = false;
+  }
+  body += "]}\n";
+  return body;
+}
+
 void handleConnection(int fd, const Roots& roots) {
   timeval timeout{10, 0};
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
@@ -209,6 +229,10 @@ void handleConnection(int fd, const Roots& roots) {
   const auto segments = sanitizePath(request->target);
   if (!segments) {
     sendError(fd, 403, "Forbidden", head_only);
+    return;
+  }
+  if (segments->size() == 1 && (*segments)[0] == "map-files.json") {
+    sendResponse(fd, 200, "OK", "application/json", mapFilesJson(roots.map), head_only);
     return;
   }
   bool forbidden = false;

@@ -2,13 +2,16 @@
 
 Runs without a browser, node or a built viewer: a fake viewer folder and a fake map folder are
 made in a temporary directory. Checks the printed URL, MIME types, bodies, HEAD, 403 on path
-traversal (plain, percent-encoded, through a symlink), 404, 405, 400, a browser-style idle
+traversal (plain, percent-encoded, through a symlink), the virtual /map-files.json (which of the
+viewer's files the map folder has; simulation.json appears when written), 404, 405, 400, a
+browser-style idle
 preconnect that must not block other requests, stopping on SIGTERM and SIGINT, and the errors
 for a map folder without map.glb / acoustics.json or an unbuilt viewer.
 
 Usage: python3 test_view_server.py  (environment: SONOMAP_BIN = the sonomap binary)
 """
 
+import json
 import os
 import signal
 import socket
@@ -131,6 +134,34 @@ class ViewServerTest(unittest.TestCase):
                 status, _, data = get(self.port, target)
                 self.assertEqual(status, 403)
                 self.assertNotIn(b"outside", data)
+
+    def test_map_files(self):
+        def listed():
+            status, headers, body = get(self.port, "/map-files.json")
+            self.assertEqual(status, 200)
+            self.assertTrue(headers["content-type"].startswith("application/json"))
+            return json.loads(body)["files"]
+
+        self.assertEqual(listed(), ["map.glb", "acoustics.json"])
+        self.assertEqual(get(self.port, "/map/simulation.json")[0], 404)
+        sim = self.map / "simulation.json"
+        try:
+            # A symlink out of the map folder is neither listed nor served.
+            sim.symlink_to(Path(self.tmp.name) / "secret.txt")
+            self.assertEqual(listed(), ["map.glb", "acoustics.json"])
+            self.assertEqual(get(self.port, "/map/simulation.json")[0], 403)
+            sim.unlink()
+            sim.write_text('{"pairs": []}')
+            self.assertEqual(listed(), ["map.glb", "acoustics.json", "simulation.json"])
+            status, headers, body = get(self.port, "/map/simulation.json")
+            self.assertEqual(status, 200)
+            self.assertTrue(headers["content-type"].startswith("application/json"))
+            self.assertEqual(body, b'{"pairs": []}')
+            status, headers, body = get(self.port, "/map-files.json", method="HEAD")
+            self.assertEqual((status, body), (200, b""))
+            self.assertGreater(int(headers["content-length"]), 0)
+        finally:
+            sim.unlink(missing_ok=True)
 
     def test_not_found(self):
         for target in ["/nope.js", "/map/nope.glb", "/map/", "/assets/"]:

@@ -2,14 +2,17 @@
 // report (acoustics.json), shown with three.js. Material view colors each surface by its category's
 // display color; color view shows the voxel colors. Clicking a surface shows its category, material,
 // confidence and absorption per octave band; the side panel lists the materials present with their
-// areas and the RT60 per band.
+// areas and the RT60 per band. With a simulation.json (`sonomap simulate -o`), the simulation overlay
+// (simulation.js): sources, receivers, early reflection paths and the pair's room parameters.
 //
 // URL parameters: ?map=DIR/ (default "map/", as `sonomap view` serves it), ?mesh=URL, ?report=URL,
-// ?view=color|material. `window.__sonomap` exposes the state and camera helpers for tests.
+// ?simulation=URL, ?view=color|material. `window.__sonomap` exposes the state and camera helpers
+// for tests.
 
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { createSimulationOverlay } from './simulation.js';
 import './style.css';
 
 // include/sonomap/core/category.hpp: ids, names and display colors (sRGB).
@@ -31,6 +34,7 @@ const params = new URLSearchParams(window.location.search);
 const mapBase = params.get('map') ?? 'map/';
 let meshUrl = params.get('mesh') ?? `${mapBase}map.glb`;
 const reportUrl = params.get('report') ?? `${mapBase}acoustics.json`;
+const simulationParam = params.get('simulation');
 
 const api = {
   ready: false,
@@ -42,6 +46,7 @@ const api = {
   legend: [],
   lastPick: null,
   frames: 0,
+  simulation: { state: 'none', error: null },
 };
 window.__sonomap = api;
 
@@ -407,9 +412,24 @@ async function fetchJson(url) {
   }
 }
 
+// `sonomap view` answers map-files.json with the viewer's files the map folder has, so that no
+// missing optional file is requested (a 404 is a console error). null: not known (another static
+// server, or ?map= names another folder).
+async function mapFiles() {
+  if (params.get('map')) return null;
+  const response = await fetch('map-files.json', { cache: 'no-cache' }).catch(() => null);
+  if (!response || !response.ok) return null;
+  const listing = await response.json().catch(() => null);
+  return Array.isArray(listing?.files) ? listing.files : null;
+}
+
 // map.glb, else map.gltf (`sonomap map --mesh gltf`), unless ?mesh= names the file.
-async function chooseMesh() {
+async function chooseMesh(files) {
   if (params.get('mesh')) return;
+  if (files) {
+    if (!files.includes('map.glb') && files.includes('map.gltf')) meshUrl = api.meshUrl = `${mapBase}map.gltf`;
+    return;
+  }
   const glb = await fetch(meshUrl, { method: 'HEAD', cache: 'no-cache' }).catch(() => null);
   if (glb && glb.ok) return;
   const gltf = `${mapBase}map.gltf`;
@@ -417,9 +437,45 @@ async function chooseMesh() {
   if (alt && alt.ok) meshUrl = api.meshUrl = gltf;
 }
 
+// simulation.json of the map folder (or ?simulation=URL), when there is one: the overlay. Its
+// errors stay in its panel.
+async function loadSimulation(files) {
+  let url = simulationParam;
+  if (!url) {
+    if (files && !files.includes('simulation.json')) return;
+    url = `${mapBase}simulation.json`;
+  }
+  const overlay = createSimulationOverlay({ root, size: mapBounds().getSize(new THREE.Vector3()).length(), render: requestRender });
+  api.simulation = overlay.api;
+  overlay.setLoading(url);
+  let data;
+  try {
+    const response = await fetch(url, { cache: 'no-cache' });
+    // Not listed (another server): a missing file just means no simulation.
+    if (response.status === 404 && !simulationParam && !files) {
+      api.simulation = { state: 'none', error: null };
+      return;
+    }
+    if (!response.ok) throw new Error(`HTTP ${response.status} ${response.statusText}`);
+    const text = await response.text();
+    try {
+      data = JSON.parse(text);
+    } catch (e) {
+      throw new Error(`not valid JSON (${e.message})`);
+    }
+  } catch (e) {
+    overlay.setError(`${url}: ${e.message ?? e}`);
+    console.warn(`sonomap: simulation ${url}: ${e.message ?? e}`);
+    return;
+  }
+  overlay.show(data, url);
+  if (api.simulation.error) console.warn(`sonomap: ${api.simulation.error}`);
+}
+
 async function main() {
   setStatus('Loading map…', 'loading');
-  await chooseMesh();
+  const files = await mapFiles();
+  await chooseMesh(files);
   const [report, gltf] = await Promise.all([
     fetchJson(reportUrl),
     new GLTFLoader().loadAsync(meshUrl).catch((e) => {
@@ -439,6 +495,10 @@ async function main() {
   resize();
   resetCamera();
   setStatus('', 'ready');
+  await loadSimulation(files).catch((e) => {
+    api.simulation = { state: 'error', error: String(e.message ?? e) };
+    console.warn(e);
+  });
   api.ready = true;
 }
 
