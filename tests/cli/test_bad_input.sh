@@ -290,6 +290,8 @@ head -c $((16 * 12 * 2 * 4)) /dev/zero >u.bin
 keep_intact "crf -o over the image" ok.png "sonomap: error: -o ok.png is the same file as the input --image ok.png: refusing to overwrite an input" crf --image ok.png --unary u.bin --labels 2 -o ok.png
 keep_intact "crf -o over the unary" u.bin "sonomap: error: -o u.bin is the same file as the input --unary u.bin: refusing to overwrite an input" crf --image ok.png --unary u.bin --labels 2 -o u.bin
 if "$bin" crf --image ok.png --unary u.bin --labels 2 -o crf.png >/dev/null 2>&1 && is_png crf.png; then ok "crf to another file still works"; else fail "crf to another file still works"; fi
+expect_error "crf --iterations 1e8" "--iterations: Value 100000000 not in range 0 to 100" crf --image ok.png --unary u.bin --labels 2 -o crf3.png --iterations 100000000
+expect_error "render-frames --crf-iterations 1e8" "--crf-iterations: Value 100000000 not in range 0 to 100" render-frames synthetic:office:2 -o rf --crf-iterations 100000000
 mkdir -p md
 printf '{"sonomap_model_manifest": 1, "name": "noinput", "file": "x.onnx", "output": {"kind": "labels", "num_classes": 32, "label_set": "ade20k"}}' >md/noinput.json
 expect_error "manifest without input" "sonomap: error: md/noinput.json: missing object \"input\"" segment ok.png -o l.png --model md/noinput.json
