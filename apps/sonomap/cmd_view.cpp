@@ -6,6 +6,7 @@
 // requests a missing optional file such as simulation.json).
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -199,6 +200,10 @@ std::string mapFilesJson(const fs::path& map_root) {
   return body;
 }
 
+/// Connections served at once; more wait in the listen backlog (each holds a thread and a
+/// descriptor, and idle ones time out after 10 s).
+constexpr std::size_t kMaxConnections = 128;
+
 void handleConnection(int fd, const Roots& roots) {
   timeval timeout{10, 0};
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
@@ -369,13 +374,30 @@ void runView(const ViewArgs& args) {
       }
     }
   };
+  // A descriptor held in reserve: when the process runs out (EMFILE), it is released to accept
+  // and close the waiting connection, so that poll() does not report it ready forever (a busy
+  // loop that never recovered).
+  int reserve = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
   while (!g_stop.load()) {
+    reap(false);  // finished connections first: their descriptors are what a new one needs
+    if (workers.size() >= kMaxConnections) {
+      ::poll(nullptr, 0, 20);  // the backlog holds new connections until one finishes
+      continue;
+    }
     pollfd pfd{server, POLLIN, 0};
     const int ready = ::poll(&pfd, 1, 250);
     if (ready <= 0) continue;  // timeout or EINTR: check the stop flag
     const int client = ::accept4(server, nullptr, nullptr, SOCK_CLOEXEC);
-    if (client < 0) continue;
-    reap(false);
+    if (client < 0) {
+      if ((errno == EMFILE || errno == ENFILE) && reserve >= 0) {
+        ::close(reserve);
+        const int dropped = ::accept4(server, nullptr, nullptr, SOCK_CLOEXEC);
+        if (dropped >= 0) ::close(dropped);
+        reserve = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+      }
+      ::poll(nullptr, 0, 20);  // out of descriptors: give running connections time to finish
+      continue;
+    }
     Worker& w = workers.emplace_back();
     w.fd = client;
     w.thread = std::thread([&roots, &w] {
@@ -385,6 +407,7 @@ void runView(const ViewArgs& args) {
     });
   }
   ::close(server);
+  if (reserve >= 0) ::close(reserve);
   reap(true);
   std::fprintf(stderr, "sonomap view: stopped\n");
 }

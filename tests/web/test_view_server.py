@@ -185,6 +185,50 @@ class ViewServerTest(unittest.TestCase):
         finally:
             idle.close()
 
+    def test_recovers_from_descriptor_exhaustion(self):
+        # A server limited to 40 descriptors, 60 idle connections: it must neither spin nor stop
+        # answering once they close (it used to loop at 100 % CPU, answering nothing).
+        import resource
+
+        def limit():
+            resource.setrlimit(resource.RLIMIT_NOFILE, (40, 40))
+
+        server = subprocess.Popen(
+            [SONOMAP, "view", str(self.map), "--port", "0", "--web-dir", str(self.web)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=limit)
+        try:
+            port = int(server.stdout.readline().strip().rsplit(":", 1)[1].rstrip("/"))
+            idle = []
+            for _ in range(60):
+                try:
+                    idle.append(socket.create_connection(("127.0.0.1", port), timeout=2))
+                except OSError:
+                    break
+            time.sleep(0.3)
+
+            def cpu_s():
+                fields = Path(f"/proc/{server.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+            before = cpu_s()
+            time.sleep(1.0)
+            self.assertLess(cpu_s() - before, 0.3, "the server spins while out of descriptors")
+            for s in idle:
+                s.close()
+            deadline = time.monotonic() + 5
+            status = None
+            while time.monotonic() < deadline and status != 200:
+                try:
+                    status = get(port, "/map/acoustics.json")[0]
+                except OSError:
+                    time.sleep(0.1)
+            self.assertEqual(status, 200, "no answer after the idle connections closed")
+        finally:
+            server.send_signal(signal.SIGTERM)
+            server.wait(timeout=10)
+            server.stdout.close()
+            server.stderr.close()
+
     def test_zz_stops_on_sigterm(self):  # last: stops the shared server
         self.server.send_signal(signal.SIGTERM)
         self.assertEqual(self.server.wait(timeout=5), 0)
