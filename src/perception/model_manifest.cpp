@@ -223,6 +223,22 @@ fs::path dataDir() {
   return SONOMAP_DATA_DIR;
 }
 
+/// "; $SONOMAP_MODELS names /x, which is not a directory" for each such entry: a mistyped path
+/// is otherwise skipped without a word and the model reported missing.
+std::string modelsEnvNote() {
+  std::string note;
+  const char* env = std::getenv("SONOMAP_MODELS");
+  if (env == nullptr || *env == '\0') return note;
+  std::stringstream list(env);
+  std::string item;
+  while (std::getline(list, item, ':')) {
+    std::error_code ec;
+    if (!item.empty() && !fs::is_directory(item, ec))
+      note += fmt::format("; $SONOMAP_MODELS names {}, which is not a directory", item);
+  }
+  return note;
+}
+
 std::vector<fs::path> modelSearchDirs(const std::vector<fs::path>& extra_dirs) {
   std::vector<fs::path> dirs;
   for (const auto& dir : extra_dirs) appendIfDir(dirs, dir);
@@ -313,17 +329,17 @@ Expected<ModelInfo> resolveModel(const std::string& name_or_path,
         }
         return makeError(
             "model \"{}\" ({}): model file \"{}\" not found beside the manifest or "
-            "in the search directories:{} (set SONOMAP_MODELS)",
+            "in the search directories:{} (set SONOMAP_MODELS){}",
             name_or_path, info.manifest.manifest_path.string(), info.manifest.file,
-            dirs.empty() ? " (none exist)" : dirs);
+            dirs.empty() ? " (none exist)" : dirs, modelsEnvNote());
       }
       return std::move(info);
     }
     if (!known.empty()) known += ", ";
     known += info.manifest.name;
   }
-  return makeError("unknown model \"{}\"; known models: {}", name_or_path,
-                   known.empty() ? "(none)" : known);
+  return makeError("unknown model \"{}\"; known models: {}{}", name_or_path,
+                   known.empty() ? "(none)" : known, modelsEnvNote());
 }
 
 }  // namespace sonomap::perception

@@ -281,6 +281,12 @@ printf 'garbage' >g.png
 expect_error "corrupt image" "sonomap: error: g.png: not an image OpenCV can decode" segment g.png -o l.png
 png ok.png 16 12 8 3 100  # a valid image, so the model is what fails
 expect_error "missing model file" "sonomap: error: /nonexistent/x.onnx: model file not found" segment ok.png -o l.png --model /nonexistent/x.onnx
+err=$(SONOMAP_MODELS=/nonexistent/models "$bin" segment ok.png -o l.png --model nosuch 2>&1 >/dev/null)
+if [ $? -eq 1 ] && grep -qF '$SONOMAP_MODELS names /nonexistent/models, which is not a directory' <<<"$err"; then
+  ok "a SONOMAP_MODELS folder that does not exist is named"
+else
+  fail "a SONOMAP_MODELS folder that does not exist is named (got: $err)"
+fi
 expect_error "folder as image" "sonomap: error: s: is a directory" segment s -o l.png
 timed_error "FIFO as image" "sonomap: error: fifo.smap: not a regular file (a FIFO)" segment fifo.smap -o l.png
 keep_intact "segment -o over the image" ok.png "sonomap: error: -o ok.png is the same file as the input <image> ok.png: refusing to overwrite an input" segment ok.png -o ok.png
