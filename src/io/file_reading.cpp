@@ -58,6 +58,7 @@ Expected<Eigen::MatrixXd> readMatrixText(const std::filesystem::path& path, int 
 
 Expected<Eigen::MatrixXd> parseMatrixText(std::string_view text, const std::string& source,
                                           int rows, int cols) {
+  text = withoutBom(text);
   if (text.empty())
     return makeError("{}: file is empty (expected a {}x{} matrix)", source, rows, cols);
   Eigen::MatrixXd matrix(rows, cols);

@@ -22,6 +22,11 @@ namespace sonomap::io::detail {
 /// The bytes of a file; an error names the file if it is missing or unreadable.
 [[nodiscard]] Expected<std::vector<std::uint8_t>> readFileBytes(const std::filesystem::path& path);
 
+/// `text` without a leading UTF-8 byte-order mark (editors on Windows write one; it is not data).
+[[nodiscard]] inline std::string_view withoutBom(std::string_view text) {
+  return text.substr(0, 3) == "\xEF\xBB\xBF" ? text.substr(3) : text;
+}
+
 /// Splits a line on blanks (spaces, tabs, CR).
 [[nodiscard]] std::vector<std::string_view> splitBlanks(std::string_view line);
 

@@ -17,6 +17,7 @@ using detail::TumListEntry;
 /// Calls `handle(line_number, tokens)` for each non-blank, non-comment line of `text`.
 template <typename Handler>
 Status forEachDataLine(std::string_view text, Handler&& handle) {
+  text = detail::withoutBom(text);
   std::size_t pos = 0;
   std::size_t line_number = 0;
   while (pos < text.size()) {

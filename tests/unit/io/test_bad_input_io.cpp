@@ -54,6 +54,19 @@ TEST(BadPose, TextProblems) {
   EXPECT_EQ(matrixError("+1\t0 0 0\r\n0 1 0 0\r\n0 0 1 0\r\n0 0 0 1\r\n"), "(accepted)");
 }
 
+TEST(BadPose, ByteOrderMarkIsNotData) {
+  // Editors on Windows start text files with a UTF-8 BOM; it used to show up in the message as
+  // an invisible prefix of the first number ("'\xEF\xBB\xBF1' is not a finite number").
+  const std::string text = "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
+  auto plain = detail::parseMatrixText(text, "pose.txt", 4, 4);
+  auto bom = detail::parseMatrixText("\xEF\xBB\xBF" + text, "pose.txt", 4, 4);
+  ASSERT_TRUE(plain.ok() && bom.ok()) << (bom.ok() ? "" : bom.error().message);
+  EXPECT_EQ(*plain, *bom);
+  auto list = detail::parseTumImageList("\xEF\xBB\xBF1.0 depth/1.png\n", "depth.txt");
+  ASSERT_TRUE(list.ok()) << list.error().message;
+  EXPECT_EQ(list->size(), 1u);
+}
+
 TEST(BadPose, NonRigidMatrices) {
   EXPECT_EQ(poseError("2 0 0 0\n0 2 0 0\n0 0 2 0\n0 0 0 1\n"),
             "pose.txt: pose is not a rigid transform (rotation is not orthonormal, |R^T R - I| = "
