@@ -267,6 +267,16 @@ void runMap(const MapArgs& args) {
   for (const auto& f : outputs.files) files += (files.empty() ? "" : ", ") + f;
   if (labeling) {
     for (const auto& f : labeling->figuresWritten()) files += ", " + f;
+    // A frame number that was not mapped (or does not exist) would otherwise pass unnoticed.
+    for (const std::size_t index : config.output.render_frames) {
+      const std::string name = fmt::format("frame_{:06d}.png", index);
+      if (!fs::exists(dir / "frames" / name)) {
+        std::fprintf(stderr,
+                     "sonomap map: warning: render_frames %zu: no frame with that number was "
+                     "mapped (frame numbers as in the dataset's file names, within --frames)\n",
+                     index);
+      }
+    }
   }
   std::printf("wrote %s/{%s, config.yaml}\n", dir.c_str(), files.c_str());
 }

@@ -139,6 +139,17 @@ check "a second writer into a busy folder is refused, naming the first" \
 wait "$busy"
 check "... and the first run finishes" test -s "$tmp/busy/map.smap"
 
+# A frame figure for a frame that is not mapped is named, not skipped silently (needs a model).
+"$bin" map synthetic:office:3 --stride 4 --max-depth 10 --no-renders --render-frames 1,9999 \
+  -o "$tmp/rf" >/dev/null 2>"$tmp/rf.err"
+if grep -q "labels from" "$tmp/rf.err"; then
+  check "--render-frames 9999: a warning names the frame" \
+    grep -q "render_frames 9999: no frame with that number was mapped" "$tmp/rf.err"
+  check "... and frame 1 is rendered" test -s "$tmp/rf/frames/frame_000001.png"
+else
+  echo "skip --render-frames warning: no segmentation model installed"
+fi
+
 # A new run clears the outputs an earlier run left that it does not write itself.
 mkdir -p "$tmp/old/frames"
 echo stale >"$tmp/old/acoustics.json"
