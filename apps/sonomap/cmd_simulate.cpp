@@ -18,21 +18,28 @@
 #include "sonomap/export/mesh_io.hpp"
 #include "sonomap/export/mesh_voxelize.hpp"
 #include "sonomap/map/map_file.hpp"
+#include "sonomap/simulation/reflection_path.hpp"
 #include "sonomap/simulation/simulation.hpp"
 
 namespace sonomap::app {
 namespace {
 
-struct SimulateArgs {
+// What the scene is made of: the input and its materials (simulate and trace alike).
+struct SceneArgs {
   std::string input;
-  std::vector<std::string> sources, receivers;
-  std::string output_dir;
-  bool json = false;
   MaterialArgs materials;
   std::string unknown_material;
   double scattering = 0.1;
   double resolution_m = 0.05;  // meshes
   double scale_m_per_unit = 1.0;
+  bool no_envelope = false;
+};
+
+struct SimulateArgs {
+  SceneArgs scene;
+  std::vector<std::string> sources, receivers;
+  std::string output_dir;
+  bool json = false;
   std::size_t rays = 100'000;
   int order = 3;
   double duration_s = 2.0;
@@ -44,8 +51,71 @@ struct SimulateArgs {
   double humidity_percent = 50.0;
   double pressure_kpa = 101.325;
   bool no_air = false;
-  bool no_envelope = false;
 };
+
+struct TraceArgs {
+  SceneArgs scene;
+  std::string from;
+  std::string direction;
+  int bounces = 3;
+  double max_distance_m = 100.0;
+  bool json = false;
+  double temperature_c = 20.0;
+  double humidity_percent = 50.0;
+  double pressure_kpa = 101.325;
+  bool no_air = false;
+};
+
+struct LoadedScene {
+  map::VoxelMap map;
+  acoustics::MaterialDatabase db;
+  acoustics::MaterialAssignment assignment;
+  simulation::AcousticScene scene;
+};
+
+bool isMesh(const std::filesystem::path& p) {
+  const std::string ext = p.extension().string();
+  return ext == ".obj" || ext == ".ply" || ext == ".OBJ" || ext == ".PLY";
+}
+
+/// Reads the map (or voxelizes the mesh) and builds its acoustic scene; fails the command with a
+/// message naming the file.
+LoadedScene loadScene(const SceneArgs& args) {
+  if (!(args.scattering >= 0 && args.scattering <= 1))
+    fail(makeError("--scattering {} must be in [0, 1]", args.scattering));
+  orFail(checkRegularFileForReading(args.input));
+  auto [db, assignment] = loadMaterials(args.materials);
+  map::VoxelMap m = [&] {
+    if (!isMesh(args.input)) return orFail(map::loadMap(args.input));
+    const auto mesh = orFail(exporting::readMesh(args.input));
+    exporting::VoxelizeOptions vo;
+    vo.resolution_m = args.resolution_m;
+    vo.scale_m_per_unit = args.scale_m_per_unit;
+    return orFail(exporting::voxelizeMesh(mesh, assignment, vo)).map;
+  }();
+  checkAssignmentCovers(args.materials, db, assignment, mapCategories(m), args.input);
+  simulation::SceneOptions so;
+  so.default_scattering = args.scattering;
+  so.unknown_material = args.unknown_material;
+  so.envelope.enabled = !args.no_envelope;
+  auto scene = orFail(simulation::AcousticScene::build(m, db, assignment, so));
+  return {std::move(m), std::move(db), std::move(assignment), std::move(scene)};
+}
+
+void addSceneOptions(CLI::App& s, SceneArgs& a) {
+  s.add_option("input", a.input, "Map (.smap) or mesh (.obj, .ply: voxelized at --resolution)")
+      ->required();
+  addMaterialOptions(s, a.materials);
+  s.add_option("--unknown-material", a.unknown_material,
+               "Material of surfaces without a category (default: the mean of the known ones)");
+  s.add_option("--scattering", a.scattering,
+               "Scattering of materials without scattering data (default 0.1)");
+  s.add_option("--resolution", a.resolution_m, "Voxel size for a mesh input, m (default 0.05)");
+  s.add_option("--scale", a.scale_m_per_unit,
+               "Metres per mesh unit for a mesh input (0.001 for millimetres; default 1)");
+  s.add_flag("--no-envelope", a.no_envelope,
+             "Do not close an open scan with its room envelope (sound leaves through its holes)");
+}
 
 /// "x,y,z" in metres.
 Expected<Eigen::Vector3d> parsePosition(const std::string& text, const char* option) {
@@ -62,10 +132,6 @@ Expected<Eigen::Vector3d> parsePosition(const std::string& text, const char* opt
   return p;
 }
 
-bool isMesh(const std::filesystem::path& p) {
-  const std::string ext = p.extension().string();
-  return ext == ".obj" || ext == ".ply" || ext == ".OBJ" || ext == ".PLY";
-}
 
 simulation::SimulationOptions simulationOptions(const SimulateArgs& a) {
   simulation::SimulationOptions o;
@@ -123,13 +189,11 @@ void printText(const simulation::SimulationResult& r, const simulation::Acoustic
 }
 
 void runSimulate(const SimulateArgs& args) {
-  std::vector<PathArgument> inputs = materialInputs(args.materials);
-  inputs.push_back({"<input>", args.input});
+  std::vector<PathArgument> inputs = materialInputs(args.scene.materials);
+  inputs.push_back({"<input>", args.scene.input});
   orFail(checkOutputsSpareInputs(inputs, {{"-o", args.output_dir}}));
   if (!(args.bin_ms > 0 && args.bin_ms <= 100))
     fail(makeError("--bin-ms {} must be in (0, 100]", args.bin_ms));
-  if (!(args.scattering >= 0 && args.scattering <= 1))
-    fail(makeError("--scattering {} must be in [0, 1]", args.scattering));
   if (args.threads < 0) fail(makeError("--threads {} must be >= 0 (0: all cores)", args.threads));
   if (args.rays == 0) fail(makeError("--rays must be positive"));
   std::vector<Eigen::Vector3d> sources, receivers;
@@ -137,33 +201,20 @@ void runSimulate(const SimulateArgs& args) {
   for (const auto& r : args.receivers) receivers.push_back(orFail(parsePosition(r, "--receiver")));
   const auto options = simulationOptions(args);
   orFail(options.validate());
-  orFail(checkRegularFileForReading(args.input));
 
-  const auto [db, assignment] = loadMaterials(args.materials);
-  map::VoxelMap m = [&] {
-    if (!isMesh(args.input)) return orFail(map::loadMap(args.input));
-    const auto mesh = orFail(exporting::readMesh(args.input));
-    exporting::VoxelizeOptions vo;
-    vo.resolution_m = args.resolution_m;
-    vo.scale_m_per_unit = args.scale_m_per_unit;
-    return orFail(exporting::voxelizeMesh(mesh, assignment, vo)).map;
-  }();
-  checkAssignmentCovers(args.materials, db, assignment, mapCategories(m), args.input);
-  simulation::SceneOptions so;
-  so.default_scattering = args.scattering;
-  so.unknown_material = args.unknown_material;
-  so.envelope.enabled = !args.no_envelope;
-  const auto scene = orFail(simulation::AcousticScene::build(m, db, assignment, so));
+  const LoadedScene loaded = loadScene(args.scene);
+  const auto& scene = loaded.scene;
   acoustics::RoomAcousticsOptions ro;
-  ro.unknown_material = args.unknown_material;
-  ro.envelope.enabled = !args.no_envelope;
+  ro.unknown_material = args.scene.unknown_material;
+  ro.envelope.enabled = !args.scene.no_envelope;
   ro.reverberation.atmosphere = options.atmosphere;
   ro.reverberation.air_absorption = options.air_absorption;
-  const auto reference = orFail(acoustics::analyzeRoom(m, db, assignment, ro));
+  const auto reference =
+      orFail(acoustics::analyzeRoom(loaded.map, loaded.db, loaded.assignment, ro));
 
   auto result = orFail(simulation::simulate(scene, sources, receivers, options));
   const auto wrapError = [&](const Status& s) {
-    if (!s) fail(makeError("{} (input {})", s.error().message, args.input));
+    if (!s) fail(makeError("{} (input {})", s.error().message, args.scene.input));
   };
   std::vector<std::string> wavs;
   if (!args.output_dir.empty()) {
@@ -196,6 +247,82 @@ void runSimulate(const SimulateArgs& args) {
     if (!args.output_dir.empty())
       std::printf("\nwrote %s/simulation.json and %zu impulse responses (48 kHz float WAV)\n",
                   args.output_dir.c_str(), wavs.size());
+  }
+}
+
+/// "az,el" in degrees.
+Expected<std::pair<double, double>> parseAzimuthElevation(const std::string& text) {
+  double v[2];
+  const char* s = text.c_str();
+  for (int i = 0; i < 2; ++i) {
+    char* end = nullptr;
+    v[i] = std::strtod(s, &end);
+    const char want = i == 0 ? ',' : '\0';
+    if (end == s || *end != want || !std::isfinite(v[i]))
+      return makeError("--direction '{}': expected az,el in degrees (e.g. 30,-10)", text);
+    s = end + 1;
+  }
+  if (v[1] < -90 || v[1] > 90)
+    return makeError("--direction '{}': elevation {} must be in [-90, 90] degrees", text, v[1]);
+  return std::make_pair(v[0], v[1]);
+}
+
+void runTrace(const TraceArgs& args) {
+  const Eigen::Vector3d from = orFail(parsePosition(args.from, "--from"));
+  const auto [az, el] = orFail(parseAzimuthElevation(args.direction));
+  simulation::ReflectionPathOptions o;
+  o.max_bounces = args.bounces;
+  o.max_distance_m = args.max_distance_m;
+  const acoustics::AtmosphereOptions atmosphere{args.temperature_c, args.humidity_percent,
+                                                args.pressure_kpa};
+  if (!args.no_air) {
+    orFail(atmosphere.validate());
+    for (int b = 0; b < simulation::kNumAnalysisBands; ++b)
+      o.air_attenuation_per_m[b] =
+          acoustics::airEnergyAttenuation_per_m(acoustics::kAnalysisBands_hz[b], atmosphere);
+  }
+  const LoadedScene loaded = loadScene(args.scene);
+  const auto path = orFail(simulation::traceReflectionPath(
+      loaded.scene, from, simulation::directionFromAzimuthElevation(az, el), o));
+  const auto& materials = loaded.scene.materials();
+  if (args.json) {
+    nlohmann::json segments = nlohmann::json::array();
+    for (const auto& seg : path) {
+      nlohmann::json j = {{"start", {seg.start_W.x(), seg.start_W.y(), seg.start_W.z()}},
+                          {"end", {seg.end_W.x(), seg.end_W.y(), seg.end_W.z()}},
+                          {"length_m", seg.length_m},
+                          {"distance_m", seg.distance_m},
+                          {"reflects", seg.reflects},
+                          {"escaped", seg.escaped},
+                          {"energy", seg.energy}};
+      if (seg.reflects) {
+        j["material"] = materials[seg.material].name;
+        j["plane"] = seg.plane;
+        j["normal"] = {seg.normal.x(), seg.normal.y(), seg.normal.z()};
+      }
+      segments.push_back(j);
+    }
+    const nlohmann::json out = {{"from", {from.x(), from.y(), from.z()}},
+                                {"azimuth_deg", az},
+                                {"elevation_deg", el},
+                                {"bands_hz", acoustics::kAnalysisBands_hz},
+                                {"segments", segments}};
+    std::printf("%s\n", out.dump().c_str());
+    return;
+  }
+  std::printf("from (%.3f, %.3f, %.3f) toward azimuth %.1f, elevation %.1f deg:\n", from.x(),
+              from.y(), from.z(), az, el);
+  std::printf("%-3s %-26s %-26s %8s %8s  %-18s %s\n", "#", "start m", "end m", "length", "total",
+              "surface", "energy left 125 Hz..4 kHz");
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const auto& seg = path[i];
+    const std::string end = seg.reflects ? materials[seg.material].name
+                                         : (seg.escaped ? "left the map" : "max distance");
+    std::string energy;
+    for (const double e : seg.energy) energy += fmt::format(" {:.3f}", e);
+    std::printf("%-3zu (%6.3f, %6.3f, %6.3f)   (%6.3f, %6.3f, %6.3f)   %8.3f %8.3f  %-18s%s\n", i,
+                seg.start_W.x(), seg.start_W.y(), seg.start_W.z(), seg.end_W.x(), seg.end_W.y(),
+                seg.end_W.z(), seg.length_m, seg.distance_m, end.c_str(), energy.c_str());
   }
 }
 
@@ -260,8 +387,7 @@ void registerSimulateCommand(CLI::App& app) {
       "simulate",
       "Room acoustics by simulation: image sources + ray tracing on a map or mesh; ISO 3382 "
       "parameters, impulse responses, early reflections");
-  s->add_option("input", a->input, "Map (.smap) or mesh (.obj, .ply: voxelized at --resolution)")
-      ->required();
+  addSceneOptions(*s, a->scene);
   s->add_option("--source", a->sources, "Source position x,y,z in metres (repeat for more)")
       ->required();
   s->add_option("--receiver", a->receivers, "Receiver position x,y,z in metres (repeat)")
@@ -269,14 +395,6 @@ void registerSimulateCommand(CLI::App& app) {
   s->add_option("-o,--output", a->output_dir,
                 "Folder for simulation.json (all curves, early reflections) and rir_s<i>_r<j>.wav");
   s->add_flag("--json", a->json, "Print one JSON object (parameters and early reflections)");
-  addMaterialOptions(*s, a->materials);
-  s->add_option("--unknown-material", a->unknown_material,
-                "Material of surfaces without a category (default: the mean of the known ones)");
-  s->add_option("--scattering", a->scattering,
-                "Scattering of materials without scattering data (default 0.1)");
-  s->add_option("--resolution", a->resolution_m, "Voxel size for a mesh input, m (default 0.05)");
-  s->add_option("--scale", a->scale_m_per_unit,
-                "Metres per mesh unit for a mesh input (0.001 for millimetres; default 1)");
   s->add_option("--rays", a->rays, "Rays per source (default 100000)");
   s->add_option("--order", a->order, "Image-source order (default 3)");
   s->add_option("--duration", a->duration_s, "Length of the response, s (default 2)");
@@ -289,9 +407,29 @@ void registerSimulateCommand(CLI::App& app) {
   s->add_option("--humidity", a->humidity_percent, "Relative humidity, % (default 50)");
   s->add_option("--pressure", a->pressure_kpa, "Air pressure, kPa (default 101.325)");
   s->add_flag("--no-air", a->no_air, "Leave out air absorption");
-  s->add_flag("--no-envelope", a->no_envelope,
-              "Do not close an open scan with its room envelope (sound leaves through its holes)");
   s->callback([a] { runSimulate(*a); });
+}
+
+void registerTraceCommand(CLI::App& app) {
+  auto a = std::make_shared<TraceArgs>();
+  CLI::App* t = app.add_subcommand(
+      "trace",
+      "Follow an acoustic ray from a microphone along a direction of arrival, reflecting "
+      "specularly: each segment with its surface, material and the energy left per band");
+  addSceneOptions(*t, a->scene);
+  t->add_option("--from", a->from, "Start (the microphone) x,y,z in metres")->required();
+  t->add_option("--direction", a->direction,
+                "Direction az,el in degrees (azimuth from +x toward +y, elevation up)")
+      ->required();
+  t->add_option("--bounces", a->bounces, "Reflections to follow (default 3)")
+      ->check(CLI::Range(0, 1000));
+  t->add_option("--max-distance", a->max_distance_m, "Path length limit, m (default 100)");
+  t->add_flag("--json", a->json, "Print one JSON object");
+  t->add_option("--temperature", a->temperature_c, "Air temperature, C (default 20)");
+  t->add_option("--humidity", a->humidity_percent, "Relative humidity, % (default 50)");
+  t->add_option("--pressure", a->pressure_kpa, "Air pressure, kPa (default 101.325)");
+  t->add_flag("--no-air", a->no_air, "Leave out air absorption");
+  t->callback([a] { runTrace(*a); });
 }
 
 void registerSimulateBench(CLI::App& bench) {

@@ -71,5 +71,6 @@ void registerViewCommand(CLI::App& app);        // view
 void registerEvalCommands(CLI::App& app);       // eval labels
 void registerSimulateCommand(CLI::App& app);    // simulate
 void registerSimulateBench(CLI::App& bench);    // bench simulate
+void registerTraceCommand(CLI::App& app);       // trace
 
 }  // namespace sonomap::app

@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   sonomap::app::registerEvalCommands(app);
   sonomap::app::registerSimulateCommand(app);
   sonomap::app::registerSimulateBench(bench);
+  sonomap::app::registerTraceCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -87,6 +87,27 @@ check "several sources and receivers: every pair" python3 -c "
 import json; j = json.loads(open('$tmp/c.json').read().strip().splitlines()[-1])
 assert [(p['source'], p['receiver']) for p in j['pairs']] == [(0, 0), (0, 1), (1, 0), (1, 1)]"
 
+# trace: a ray from a microphone along +x reflects on the x walls (voxel centres of their layers).
+"$sonomap" trace "$tmp/box.obj" --from 1.2,1.5,1.4 --direction 0,0 --bounces 2 --no-air --json \
+  >"$tmp/t.json" 2>/dev/null
+check "trace follows the ray wall to wall with the energy left" python3 - "$tmp/t.json" <<'PY'
+import json, sys
+j = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+s = j["segments"]
+assert len(s) == 3 and all(x["reflects"] for x in s), s
+ends = [x["end"][0] for x in s]
+assert abs(ends[0] - 4.025) < 1e-9 and abs(ends[1] - 0.025) < 1e-9 and abs(ends[2] - 4.025) < 1e-9, ends
+assert all(abs(x["end"][1] - 1.5) < 1e-9 and abs(x["end"][2] - 1.4) < 1e-9 for x in s)
+assert s[0]["material"] == "wood" and abs(s[1]["distance_m"] - (2.825 + 4.0)) < 1e-9
+assert s[2]["energy"][3] < s[1]["energy"][3] < s[0]["energy"][3] < 1
+PY
+check "trace: a malformed direction" expect_error "--direction '30': expected az,el in degrees" \
+  "$sonomap" trace "$tmp/box.obj" --from 1,1,1 --direction 30
+check "trace: elevation out of range" expect_error "elevation 95 must be in [-90, 90] degrees" \
+  "$sonomap" trace "$tmp/box.obj" --from 1,1,1 --direction 0,95
+check "trace: a start in a wall" expect_error "is inside an occupied voxel" \
+  "$sonomap" trace "$tmp/box.obj" --from 1,1,3.02 --direction 0,0
+
 # A demo scan: open, closed by its envelope for the simulation.
 "$sonomap" demo -o "$tmp/demo" --frames 40 --no-renders >/dev/null 2>&1
 "$sonomap" simulate "$tmp/demo/map.smap" --source 1.5,3,1.2 --receiver 4.5,4,1.2 --rays 5000 \
