@@ -35,8 +35,28 @@ struct SceneArgs {
   bool no_envelope = false;
 };
 
+// The air the sound travels through (ISO 9613-1 absorption).
+struct AirArgs {
+  double temperature_c = 20.0;
+  double humidity_percent = 50.0;
+  double pressure_kpa = 101.325;
+  bool no_air = false;
+
+  [[nodiscard]] acoustics::AtmosphereOptions atmosphere() const {
+    return {temperature_c, humidity_percent, pressure_kpa};
+  }
+};
+
+void addAirOptions(CLI::App& s, AirArgs& a) {
+  s.add_option("--temperature", a.temperature_c, "Air temperature, C (default 20)");
+  s.add_option("--humidity", a.humidity_percent, "Relative humidity, % (default 50)");
+  s.add_option("--pressure", a.pressure_kpa, "Air pressure, kPa (default 101.325)");
+  s.add_flag("--no-air", a.no_air, "Leave out air absorption");
+}
+
 struct SimulateArgs {
   SceneArgs scene;
+  AirArgs air;
   std::vector<std::string> sources, receivers;
   std::string output_dir;
   bool json = false;
@@ -47,10 +67,6 @@ struct SimulateArgs {
   double receiver_radius_m = 0.3;
   std::uint64_t seed = 1;
   int threads = 0;
-  double temperature_c = 20.0;
-  double humidity_percent = 50.0;
-  double pressure_kpa = 101.325;
-  bool no_air = false;
 };
 
 struct TraceArgs {
@@ -60,10 +76,7 @@ struct TraceArgs {
   int bounces = 3;
   double max_distance_m = 100.0;
   bool json = false;
-  double temperature_c = 20.0;
-  double humidity_percent = 50.0;
-  double pressure_kpa = 101.325;
-  bool no_air = false;
+  AirArgs air;
 };
 
 struct LoadedScene {
@@ -132,7 +145,6 @@ Expected<Eigen::Vector3d> parsePosition(const std::string& text, const char* opt
   return p;
 }
 
-
 simulation::SimulationOptions simulationOptions(const SimulateArgs& a) {
   simulation::SimulationOptions o;
   o.max_order = a.order;
@@ -142,8 +154,8 @@ simulation::SimulationOptions simulationOptions(const SimulateArgs& a) {
   o.rays.receiver_radius_m = a.receiver_radius_m;
   o.rays.seed = a.seed;
   o.rays.threads = a.threads;
-  o.atmosphere = {a.temperature_c, a.humidity_percent, a.pressure_kpa};
-  o.air_absorption = !a.no_air;
+  o.atmosphere = a.air.atmosphere();
+  o.air_absorption = !a.air.no_air;
   return o;
 }
 
@@ -273,9 +285,8 @@ void runTrace(const TraceArgs& args) {
   simulation::ReflectionPathOptions o;
   o.max_bounces = args.bounces;
   o.max_distance_m = args.max_distance_m;
-  const acoustics::AtmosphereOptions atmosphere{args.temperature_c, args.humidity_percent,
-                                                args.pressure_kpa};
-  if (!args.no_air) {
+  const acoustics::AtmosphereOptions atmosphere = args.air.atmosphere();
+  if (!args.air.no_air) {
     orFail(atmosphere.validate());
     for (int b = 0; b < simulation::kNumAnalysisBands; ++b)
       o.air_attenuation_per_m[b] =
@@ -403,10 +414,7 @@ void registerSimulateCommand(CLI::App& app) {
                 "Radius of the ray tracer's receiver spheres, m (default 0.3)");
   s->add_option("--seed", a->seed, "Random seed (the result is the same for the same seed)");
   s->add_option("--threads", a->threads, "Threads (default 0: all cores)");
-  s->add_option("--temperature", a->temperature_c, "Air temperature, C (default 20)");
-  s->add_option("--humidity", a->humidity_percent, "Relative humidity, % (default 50)");
-  s->add_option("--pressure", a->pressure_kpa, "Air pressure, kPa (default 101.325)");
-  s->add_flag("--no-air", a->no_air, "Leave out air absorption");
+  addAirOptions(*s, a->air);
   s->callback([a] { runSimulate(*a); });
 }
 
@@ -425,10 +433,7 @@ void registerTraceCommand(CLI::App& app) {
       ->check(CLI::Range(0, 1000));
   t->add_option("--max-distance", a->max_distance_m, "Path length limit, m (default 100)");
   t->add_flag("--json", a->json, "Print one JSON object");
-  t->add_option("--temperature", a->temperature_c, "Air temperature, C (default 20)");
-  t->add_option("--humidity", a->humidity_percent, "Relative humidity, % (default 50)");
-  t->add_option("--pressure", a->pressure_kpa, "Air pressure, kPa (default 101.325)");
-  t->add_flag("--no-air", a->no_air, "Leave out air absorption");
+  addAirOptions(*t, a->air);
   t->callback([a] { runTrace(*a); });
 }
 

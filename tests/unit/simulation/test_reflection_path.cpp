@@ -6,28 +6,14 @@
 #include <gtest/gtest.h>
 
 #include "sonomap/simulation/reflection_path.hpp"
-#include "synthetic_rooms.hpp"
+#include "uniform_scene.hpp"
 
 namespace sonomap::simulation {
 namespace {
 
 // 3.0 x 4.0 x 2.5 m; walls through the shell voxels' centres: x in [-0.025, 2.975], etc.
 AcousticScene box(double alpha, double scattering) {
-  test::ShoeboxSpec s;
-  s.nx = 59;
-  s.ny = 79;
-  s.nz = 49;
-  acoustics::MaterialDatabase db;
-  acoustics::Material m;
-  m.name = "uniform";
-  m.absorption.fill(alpha);
-  m.scattering.fill(scattering);
-  EXPECT_TRUE(db.add(m, "test").ok());
-  acoustics::MaterialAssignment a;
-  a.material_names.fill("uniform");
-  auto scene = AcousticScene::build(test::makeShoebox(s), db, a);
-  EXPECT_TRUE(scene.ok()) << scene.error().message;
-  return std::move(scene).value();
+  return test::uniformScene(test::shoebox(0.05, 59, 79, 49), alpha, scattering);
 }
 
 TEST(ReflectionPath, BouncesBetweenOpposingWallsAtTheirPlanes) {
@@ -72,7 +58,10 @@ TEST(ReflectionPath, ObliqueRayObeysTheLawOfReflection) {
     EXPECT_NEAR(out.dot(mirrored), 1.0, 1e-9) << "reflection " << i;
     int axis = 0;
     seg.normal.cwiseAbs().maxCoeff(&axis);
-    const double wall = seg.normal[axis] > 0 ? -0.025 : (axis == 0 ? 2.975 : axis == 1 ? 3.975 : 2.475);
+    const double wall = seg.normal[axis] > 0 ? -0.025
+                                             : (axis == 0   ? 2.975
+                                                : axis == 1 ? 3.975
+                                                            : 2.475);
     EXPECT_NEAR(seg.end_W[axis], wall, 1e-9) << "reflection " << i;
     in = out;
   }

@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "sonomap/simulation/simulation.hpp"
-#include "synthetic_rooms.hpp"
+#include "uniform_scene.hpp"
 
 namespace sonomap::simulation {
 namespace {
@@ -29,34 +29,8 @@ struct Box {
   }
 };
 
-map::VoxelMap boxMap(const Box& b) {
-  test::ShoeboxSpec s;
-  s.resolution_m = b.res;
-  s.nx = b.nx;
-  s.ny = b.ny;
-  s.nz = b.nz;
-  return test::makeShoebox(s);
-}
-
-/// Every category assigned one material of absorption `alpha` and scattering `scattering`.
-std::pair<acoustics::MaterialDatabase, acoustics::MaterialAssignment> uniformMaterials(
-    double alpha, double scattering) {
-  acoustics::MaterialDatabase db;
-  acoustics::Material m;
-  m.name = "uniform";
-  m.absorption.fill(alpha);
-  m.scattering.fill(scattering);
-  EXPECT_TRUE(db.add(m, "test").ok());
-  acoustics::MaterialAssignment a;
-  a.material_names.fill("uniform");
-  return {std::move(db), a};
-}
-
 AcousticScene scene(const Box& b, double alpha, double scattering) {
-  const auto [db, a] = uniformMaterials(alpha, scattering);
-  auto s = AcousticScene::build(boxMap(b), db, a);
-  EXPECT_TRUE(s.ok()) << s.error().message;
-  return std::move(s).value();
+  return test::uniformScene(test::shoebox(b.res, b.nx, b.ny, b.nz), alpha, scattering);
 }
 
 double eyring_s(const Box& b, double alpha, double c) {
