@@ -1,0 +1,115 @@
+"""Type stubs of the sonomap Python module (python/sonomap_module.cpp, docs/python.md)."""
+
+from typing import Any, Iterator, Optional, Sequence, TypedDict
+
+import numpy as np
+import numpy.typing as npt
+
+class Error(RuntimeError):
+    """An error reported by the sonomap library (bad file, bad options, ...)."""
+
+class Voxels(TypedDict):
+    centers: npt.NDArray[np.float64]  # (N, 3) voxel centers, map frame, metres
+    keys: npt.NDArray[np.int32]  # (N, 3)
+    log_odds: npt.NDArray[np.float32]  # (N,)
+    colors: npt.NDArray[np.uint8]  # (N, 3) RGB
+    material: npt.NDArray[np.uint8]  # (N,) category id, 255 unknown
+    confidence: npt.NDArray[np.float32]  # (N,)
+    histograms: npt.NDArray[np.uint16]  # (N, 9): bins 0-7 categories, 8 unknown
+
+class Map:
+    def __init__(self, resolution_m: float = 0.05) -> None: ...
+    def save(self, path: str) -> None: ...
+    @property
+    def resolution_m(self) -> float: ...
+    def bounds(self) -> dict[str, tuple[float, float, float]]: ...
+    @property
+    def occupied_count(self) -> int: ...
+    @property
+    def free_count(self) -> int: ...
+    @property
+    def observed_count(self) -> int: ...
+    def stats(self) -> dict[str, int]: ...
+    def voxels(self) -> Voxels: ...
+    def occupancy_at(self, points: npt.ArrayLike) -> npt.NDArray[np.float32]: ...
+    def material_at(self, points: npt.ArrayLike) -> npt.NDArray[np.uint8]: ...
+    def cast_ray(
+        self, origin: npt.ArrayLike, direction: npt.ArrayLike, max_range: float
+    ) -> Optional[npt.NDArray[np.float64]]: ...
+    def acoustics(
+        self,
+        temperature_c: float = 20.0,
+        humidity_percent: float = 50.0,
+        pressure_kpa: float = 101.325,
+        air_absorption: bool = True,
+        envelope: bool = True,
+        unknown_material: str = "",
+        materials: Optional[str] = None,
+        assignment: Optional[str] = None,
+    ) -> dict[str, Any]: ...
+
+def load_map(path: str) -> Map: ...
+def simulate(
+    map: Map,
+    sources: npt.ArrayLike,
+    receivers: npt.ArrayLike,
+    rays: int = 100000,
+    order: int = 3,
+    duration_s: float = 2.0,
+    seed: int = 1,
+    threads: int = 0,
+    temperature_c: float = 20.0,
+    humidity_percent: float = 50.0,
+    pressure_kpa: float = 101.325,
+    air_absorption: bool = True,
+    envelope: bool = True,
+    scattering: float = 0.1,
+    impulse_responses: bool = True,
+    unknown_material: str = "",
+    materials: Optional[str] = None,
+    assignment: Optional[str] = None,
+) -> dict[str, Any]: ...
+
+class Frame(TypedDict):
+    index: int
+    timestamp_s: float
+    depth: npt.NDArray[np.float32]  # (H, W) metres, 0 invalid
+    color: Optional[npt.NDArray[np.uint8]]  # (H, W, 3) RGB
+    labels: Optional[npt.NDArray[np.uint8]]  # (H, W) category ids
+    K: npt.NDArray[np.float64]  # (3, 3)
+    pose: npt.NDArray[np.float64]  # (4, 4) T_world_sensor
+    source: str
+
+class Dataset(Sequence[Frame]):
+    def __len__(self) -> int: ...
+    def __getitem__(self, position: int) -> Frame: ...  # type: ignore[override]
+    def __iter__(self) -> Iterator[Frame]: ...
+    @property
+    def description(self) -> str: ...
+
+def open_dataset(path: str) -> Dataset: ...
+
+class Mapper:
+    def __init__(
+        self,
+        resolution_m: float = 0.05,
+        max_range_m: float = -1.0,
+        min_depth_m: float = 0.1,
+        max_depth_m: float = 4.0,
+        stride_px: int = 1,
+        exact_rays: bool = False,
+        threads: int = 2,
+    ) -> None: ...
+    def add_frame(
+        self,
+        depth_m: npt.NDArray[np.float32],
+        color: Optional[npt.NDArray[np.uint8]],
+        K: npt.NDArray[np.float64],
+        T_world_sensor: npt.NDArray[np.float64],
+        labels: Optional[npt.NDArray[np.uint8]] = None,
+    ) -> dict[str, int]: ...
+    def finish(self) -> Map: ...
+    @property
+    def map(self) -> Map: ...
+    @property
+    def frames(self) -> int: ...

@@ -1,0 +1,663 @@
+// The `sonomap` Python module (pybind11): maps, mapping from numpy frames, queries, datasets,
+// room acoustics and the acoustic simulation, over the library's public API. docs/python.md.
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "sonomap/acoustics/material_database.hpp"
+#include "sonomap/acoustics/room_acoustics.hpp"
+#include "sonomap/core/error.hpp"
+#include "sonomap/core/frame.hpp"
+#include "sonomap/core/transform.hpp"
+#include "sonomap/io/frame_source.hpp"
+#include "sonomap/io/rgbd_to_cloud.hpp"
+#include "sonomap/map/map_file.hpp"
+#include "sonomap/map/ray_traversal.hpp"
+#include "sonomap/map/voxel_map.hpp"
+#include "sonomap/pipeline/geometry_mapping.hpp"
+#include "sonomap/simulation/acoustic_scene.hpp"
+#include "sonomap/simulation/simulation.hpp"
+
+namespace py = pybind11;
+using namespace py::literals;
+
+namespace sonomap::python {
+namespace {
+
+/// A library Error on its way to Python (registered as sonomap.Error, a RuntimeError).
+struct LibraryError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+template <typename T>
+T unwrap(Expected<T>&& e) {
+  if (!e) throw LibraryError(e.error().message);
+  return std::move(e).value();
+}
+void check(const Status& s) {
+  if (!s) throw LibraryError(s.error().message);
+}
+
+[[noreturn]] void valueError(const std::string& message) { throw py::value_error(message); }
+
+// ---------------------------------------------------------------------------------------------
+// numpy argument checks: dtype, shape and contiguity are checked, never converted silently.
+
+template <typename T>
+const char* dtypeName() {
+  if constexpr (std::is_same_v<T, float>) return "float32";
+  if constexpr (std::is_same_v<T, double>) return "float64";
+  if constexpr (std::is_same_v<T, std::uint8_t>) return "uint8";
+  return "?";
+}
+
+/// `obj` as a C-contiguous array of T with the given shape (-1: any extent).
+template <typename T>
+py::array_t<T> checkedArray(const py::handle& obj, const char* name,
+                            std::vector<py::ssize_t> shape) {
+  if (!py::isinstance<py::array>(obj)) {
+    throw py::type_error(
+        fmt::format("{}: expected a numpy array, got {}", name,
+                    py::str(py::type::handle_of(obj).attr("__name__")).cast<std::string>()));
+  }
+  const auto a = py::reinterpret_borrow<py::array>(obj);
+  if (!a.dtype().is(py::dtype::of<T>())) {
+    throw py::type_error(fmt::format("{}: expected dtype {}, got {}", name, dtypeName<T>(),
+                                     py::str(a.dtype()).cast<std::string>()));
+  }
+  bool shape_ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
+  for (std::size_t i = 0; shape_ok && i < shape.size(); ++i) {
+    shape_ok = shape[i] < 0 || a.shape(static_cast<py::ssize_t>(i)) == shape[i];
+  }
+  if (!shape_ok) {
+    std::string want = "(", got = "(";
+    for (std::size_t i = 0; i < shape.size(); ++i) {
+      want += (i ? ", " : "") + (shape[i] < 0 ? std::string("N") : std::to_string(shape[i]));
+    }
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) got += (i ? ", " : "") + std::to_string(a.shape(i));
+    throw py::value_error(fmt::format("{}: expected shape {}), got {})", name, want, got));
+  }
+  if (!(a.flags() & py::array::c_style)) {
+    throw py::value_error(
+        fmt::format("{}: the array is not C-contiguous (pass numpy.ascontiguousarray(...))", name));
+  }
+  return py::reinterpret_borrow<py::array_t<T>>(a);
+}
+
+/// A (3,) or (N,3) point argument of any float dtype, as float64 copies.
+std::vector<Eigen::Vector3d> pointsArg(const py::handle& obj, const char* name) {
+  py::array_t<double, py::array::c_style | py::array::forcecast> a;
+  try {
+    a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(obj);
+  } catch (const py::error_already_set&) {
+  }
+  if (!a) throw py::type_error(fmt::format("{}: expected an (N, 3) array of floats", name));
+  if (!(a.ndim() == 2 && a.shape(1) == 3) && !(a.ndim() == 1 && a.shape(0) == 3)) {
+    throw py::value_error(fmt::format("{}: expected shape (N, 3) or (3,)", name));
+  }
+  const py::ssize_t n = a.ndim() == 1 ? 1 : a.shape(0);
+  std::vector<Eigen::Vector3d> out(static_cast<std::size_t>(n));
+  const double* d = a.data();
+  for (py::ssize_t i = 0; i < n; ++i)
+    out[static_cast<std::size_t>(i)] = {d[3 * i], d[3 * i + 1], d[3 * i + 2]};
+  return out;
+}
+
+Eigen::Vector3d vector3Arg(const py::handle& obj, const char* name) {
+  const auto v = pointsArg(obj, name);
+  if (v.size() != 1) throw py::value_error(fmt::format("{}: expected 3 numbers", name));
+  if (!v[0].allFinite()) throw py::value_error(fmt::format("{}: has NaN or infinite values", name));
+  return v[0];
+}
+
+template <typename T>
+py::array_t<T> newArray(std::vector<py::ssize_t> shape) {
+  return py::array_t<T>(shape);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Map
+
+using MapPtr = std::shared_ptr<map::VoxelMap>;
+
+py::dict boundsDict(const map::VoxelMap& m) {
+  const auto b = m.occupiedBounds();
+  if (!b) return {};
+  py::dict d;
+  d["min_m"] = py::make_tuple(b->min_m.x(), b->min_m.y(), b->min_m.z());
+  d["max_m"] = py::make_tuple(b->max_m.x(), b->max_m.y(), b->max_m.z());
+  d["min_key"] = py::make_tuple(b->min_key.x, b->min_key.y, b->min_key.z);
+  d["max_key"] = py::make_tuple(b->max_key.x, b->max_key.y, b->max_key.z);
+  return d;
+}
+
+/// The occupied voxels as numpy arrays (copies), ordered by block key, then x-fastest inside a
+/// block: deterministic for equal maps.
+/// The GIL is held throughout (as in every call that reads or writes a map): Mapper.add_frame
+/// mutates its map, so a released GIL would let another thread read it mid-update.
+py::dict voxelArrays(const map::VoxelMap& m) {
+  std::vector<std::pair<map::VoxelKey, const map::VoxelBlock*>> blocks;
+  m.forEachBlock(
+      [&](const map::VoxelKey& k, const map::VoxelBlock& b) { blocks.emplace_back(k, &b); });
+  std::sort(blocks.begin(), blocks.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  // One scan over each block's packed log-odds (contiguous floats: a free voxel costs a compare)
+  // collects the occupied entries as (block, rank); their voxel index is found afterwards by
+  // selecting the rank-th bit of the observed mask. The map is memory-bound: one pass, not two.
+  const float threshold = m.model().threshold;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> hits;  // (block position, rank)
+  {
+    for (std::size_t bi = 0; bi < blocks.size(); ++bi) {
+      const std::vector<float>& values = blocks[bi].second->log_odds;
+      for (std::size_t r = 0; r < values.size(); ++r) {
+        if (values[r] >= threshold) {
+          hits.emplace_back(static_cast<std::uint32_t>(bi), static_cast<std::uint32_t>(r));
+        }
+      }
+    }
+  }
+  const std::size_t n = hits.size();
+  constexpr int kBins = map::MaterialHistogram::kBins;
+  const auto sn = static_cast<py::ssize_t>(n);
+  auto centers = newArray<double>({sn, 3});
+  auto keys = newArray<std::int32_t>({sn, 3});
+  auto log_odds = newArray<float>({sn});
+  auto colors = newArray<std::uint8_t>({sn, 3});
+  auto material = newArray<std::uint8_t>({sn});
+  auto confidence = newArray<float>({sn});
+  auto histograms = newArray<std::uint16_t>({sn, kBins});
+  {
+    double* c = centers.mutable_data();
+    std::int32_t* k = keys.mutable_data();
+    float* lo = log_odds.mutable_data();
+    std::uint8_t* rgb = colors.mutable_data();
+    std::uint8_t* mat = material.mutable_data();
+    float* conf = confidence.mutable_data();
+    std::uint16_t* hist = histograms.mutable_data();
+    const double res = m.resolution_m();
+    for (std::size_t j = 0; j < n; ++j) {
+      const map::VoxelKey& bk = blocks[hits[j].first].first;
+      const map::VoxelBlock* block = blocks[hits[j].first].second;
+      const std::size_t r = hits[j].second;
+      const float l = block->log_odds[r];
+      const auto& words = block->observed.words;
+      int w = 0;
+      std::size_t before = 0;  // set bits in the words before w
+      while (before + static_cast<std::size_t>(std::popcount(words[w])) <= r) {
+        before += static_cast<std::size_t>(std::popcount(words[w]));
+        ++w;
+      }
+      std::uint64_t bits = words[w];
+      for (std::size_t skip = r - before; skip > 0; --skip) bits &= bits - 1;
+      const int i = w * 64 + std::countr_zero(bits);
+      const map::VoxelKey key{
+          bk.x * map::kBlockSize + (i & (map::kBlockSize - 1)),
+          bk.y * map::kBlockSize + ((i >> map::kBlockBits) & (map::kBlockSize - 1)),
+          bk.z * map::kBlockSize + (i >> (2 * map::kBlockBits))};
+      k[3 * j] = key.x;
+      k[3 * j + 1] = key.y;
+      k[3 * j + 2] = key.z;
+      c[3 * j] = (key.x + 0.5) * res;
+      c[3 * j + 1] = (key.y + 0.5) * res;
+      c[3 * j + 2] = (key.z + 0.5) * res;
+      lo[j] = l;
+      const map::VoxelAttributes* a = block->findAttributes(i);
+      const Rgb8 color = a ? a->color() : Rgb8{};
+      rgb[3 * j] = color.r;
+      rgb[3 * j + 1] = color.g;
+      rgb[3 * j + 2] = color.b;
+      mat[j] = a ? a->histogram.material() : kUnknownLabel;
+      conf[j] = a ? a->histogram.confidence() : 0.0f;
+      for (int h = 0; h < kBins; ++h) {
+        hist[kBins * j + static_cast<std::size_t>(h)] = a ? a->histogram.count(h) : 0;
+      }
+    }
+  }
+  py::dict d;
+  d["centers"] = centers;
+  d["keys"] = keys;
+  d["log_odds"] = log_odds;
+  d["colors"] = colors;
+  d["material"] = material;
+  d["confidence"] = confidence;
+  d["histograms"] = histograms;
+  return d;
+}
+
+py::array_t<float> occupancyAt(const map::VoxelMap& m, const py::handle& points) {
+  const auto p = pointsArg(points, "points");
+  auto out = newArray<float>({static_cast<py::ssize_t>(p.size())});
+  float* o = out.mutable_data();
+  const auto& model = m.model();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    o[i] = std::numeric_limits<float>::quiet_NaN();
+    if (!p[i].allFinite()) continue;
+    if (const auto v = m.voxel(m.keyOf(p[i]))) {
+      o[i] = static_cast<float>(1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(v->log_odds))));
+    }
+    (void)model;
+  }
+  return out;
+}
+
+py::array_t<std::uint8_t> materialAt(const map::VoxelMap& m, const py::handle& points) {
+  const auto p = pointsArg(points, "points");
+  auto out = newArray<std::uint8_t>({static_cast<py::ssize_t>(p.size())});
+  std::uint8_t* o = out.mutable_data();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    o[i] = kUnknownLabel;
+    if (!p[i].allFinite()) continue;
+    if (const auto v = m.voxel(m.keyOf(p[i]))) o[i] = v->material();
+  }
+  return out;
+}
+
+py::object castRay(const map::VoxelMap& m, const py::handle& origin_obj,
+                   const py::handle& direction_obj, double max_range_m) {
+  const Eigen::Vector3d origin = vector3Arg(origin_obj, "origin");
+  const Eigen::Vector3d direction = vector3Arg(direction_obj, "direction");
+  if (!(direction.norm() > 0)) valueError("direction: must not be zero");
+  if (!(std::isfinite(max_range_m) && max_range_m > 0))
+    valueError("max_range: must be finite and > 0");
+  const Eigen::Vector3d end = origin + direction.normalized() * max_range_m;
+  std::optional<map::VoxelKey> hit;
+  const auto visit = [&](const map::VoxelKey& k) {
+    if (!hit && m.occupancyAt(k) == map::Occupancy::kOccupied) hit = k;
+  };
+  map::traverseRay(origin.cast<float>(), end.cast<float>(), m.resolution_m(),
+                   1.0 / m.resolution_m(), visit);
+  if (!hit) visit(m.keyOf(end));  // traverseRay leaves out the end voxel
+  if (!hit) return py::none();
+  const Eigen::Vector3d c = m.centerOf(*hit);
+  auto out = newArray<double>({3});
+  std::memcpy(out.mutable_data(), c.data(), 3 * sizeof(double));
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Materials and acoustics
+
+std::pair<acoustics::MaterialDatabase, acoustics::MaterialAssignment> loadMaterials(
+    const std::optional<std::string>& materials, const std::optional<std::string>& assignment,
+    const map::VoxelMap& m) {
+  const std::filesystem::path db_path =
+      materials ? std::filesystem::path(*materials) : acoustics::defaultMaterialsPath();
+  const std::filesystem::path as_path =
+      assignment ? std::filesystem::path(*assignment) : acoustics::defaultAssignmentPath();
+  auto db = unwrap(acoustics::MaterialDatabase::load(db_path));
+  auto as = unwrap(acoustics::MaterialAssignment::load(as_path, db));
+  std::array<bool, kNumCategories> used{};
+  m.forEachOccupied([&](const map::VoxelView& v) {
+    if (v.material() < kNumCategories) used[v.material()] = true;
+  });
+  check(as.checkUsedCategories(db, used, as_path.string(), db_path.string(), "the map"));
+  return {std::move(db), std::move(as)};
+}
+
+py::object jsonLoads(const std::string& text) {
+  return py::module_::import("json").attr("loads")(text);
+}
+
+py::object roomAcoustics(const map::VoxelMap& m, double temperature_c, double humidity_percent,
+                         double pressure_kpa, bool air_absorption, bool envelope,
+                         const std::string& unknown_material,
+                         const std::optional<std::string>& materials,
+                         const std::optional<std::string>& assignment) {
+  const auto [db, as] = loadMaterials(materials, assignment, m);
+  acoustics::RoomAcousticsOptions o;
+  o.reverberation.atmosphere = {temperature_c, humidity_percent, pressure_kpa};
+  o.reverberation.air_absorption = air_absorption;
+  o.unknown_material = unknown_material;
+  o.envelope.enabled = envelope;
+  check(o.reverberation.atmosphere.validate());
+  std::string json;
+  {
+    auto report = acoustics::analyzeRoom(m, db, as, o);
+    if (!report) {
+      throw LibraryError(report.error().message);
+    }
+    json = acoustics::reportToJson(*report);
+  }
+  return jsonLoads(json);
+}
+
+py::object simulate(const MapPtr& m, const py::handle& sources_obj, const py::handle& receivers_obj,
+                    std::size_t rays, int order, double duration_s, std::uint64_t seed, int threads,
+                    double temperature_c, double humidity_percent, double pressure_kpa,
+                    bool air_absorption, bool envelope, double scattering, bool impulse_responses,
+                    const std::string& unknown_material,
+                    const std::optional<std::string>& materials,
+                    const std::optional<std::string>& assignment) {
+  if (!m) throw py::type_error("map: expected a sonomap.Map");
+  const auto sources = pointsArg(sources_obj, "sources");
+  const auto receivers = pointsArg(receivers_obj, "receivers");
+  for (const auto& p : sources)
+    if (!p.allFinite()) valueError("sources: NaN or infinite position");
+  for (const auto& p : receivers)
+    if (!p.allFinite()) valueError("receivers: NaN or infinite position");
+  if (rays == 0) valueError("rays: must be positive");
+  if (!(scattering >= 0 && scattering <= 1)) valueError("scattering: must be in [0, 1]");
+  simulation::SimulationOptions o;
+  o.max_order = order;
+  o.rays.rays = rays;
+  o.rays.duration_s = duration_s;
+  o.rays.seed = seed;
+  o.rays.threads = threads;
+  o.atmosphere = {temperature_c, humidity_percent, pressure_kpa};
+  o.air_absorption = air_absorption;
+  o.impulse_responses = impulse_responses;
+  check(o.validate());
+  const auto [db, as] = loadMaterials(materials, assignment, *m);
+  simulation::SceneOptions so;
+  so.default_scattering = scattering;
+  so.unknown_material = unknown_material;
+  so.envelope.enabled = envelope;
+  std::string json;
+  std::vector<std::vector<float>> irs;
+  {
+    auto scene = simulation::AcousticScene::build(*m, db, as, so);
+    Expected<simulation::SimulationResult> result =
+        scene ? simulation::simulate(*scene, sources, receivers, o)
+              : Expected<simulation::SimulationResult>(scene.error());
+    if (!result) {
+      throw LibraryError(result.error().message);
+    }
+    json = simulation::simulationToJson(*result, *scene, o, false);
+    for (auto& p : result->pairs) irs.push_back(std::move(p.impulse_response));
+  }
+  py::dict d = jsonLoads(json);
+  py::list ir_list;
+  for (const auto& ir : irs) {
+    auto a = newArray<float>({static_cast<py::ssize_t>(ir.size())});
+    if (!ir.empty()) std::memcpy(a.mutable_data(), ir.data(), ir.size() * sizeof(float));
+    ir_list.append(a);
+  }
+  d["impulse_responses"] = ir_list;
+  d["sample_rate_hz"] = o.sample_rate_hz;
+  return d;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Frames and mapping
+
+Eigen::Matrix3d intrinsicsMatrix(const PinholeIntrinsics& k) {
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  K(0, 0) = k.fx_px;
+  K(1, 1) = k.fy_px;
+  K(0, 2) = k.cx_px;
+  K(1, 2) = k.cy_px;
+  return K;
+}
+
+py::dict frameToDict(const Frame& f) {
+  py::dict d;
+  d["index"] = f.index;
+  d["timestamp_s"] = f.timestamp_s;
+  const auto h = static_cast<py::ssize_t>(f.depth_m.height()),
+             w = static_cast<py::ssize_t>(f.depth_m.width());
+  auto depth = newArray<float>({h, w});
+  if (!f.depth_m.empty())
+    std::memcpy(depth.mutable_data(), f.depth_m.data(), f.depth_m.size() * sizeof(float));
+  d["depth"] = depth;
+  if (!f.color.empty()) {
+    auto color = newArray<std::uint8_t>({f.color.height(), f.color.width(), 3});
+    std::memcpy(color.mutable_data(), f.color.data(), f.color.size() * 3);
+    d["color"] = color;
+  } else {
+    d["color"] = py::none();
+  }
+  if (!f.categories.empty()) {
+    auto labels = newArray<std::uint8_t>({f.categories.height(), f.categories.width()});
+    std::memcpy(labels.mutable_data(), f.categories.data(), f.categories.size());
+    d["labels"] = labels;
+  } else {
+    d["labels"] = py::none();
+  }
+  auto K = newArray<double>({3, 3});
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> Kr = intrinsicsMatrix(f.intrinsics);
+  std::memcpy(K.mutable_data(), Kr.data(), 9 * sizeof(double));
+  d["K"] = K;
+  auto T = newArray<double>({4, 4});
+  const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> Tr = f.T_W_S.matrix();
+  std::memcpy(T.mutable_data(), Tr.data(), 16 * sizeof(double));
+  d["pose"] = T;
+  d["source"] = f.source;
+  return d;
+}
+
+struct Dataset {
+  std::unique_ptr<io::FrameSource> source;
+  [[nodiscard]] py::dict read(py::ssize_t position) const {
+    const auto n = static_cast<py::ssize_t>(source->size());
+    if (position < 0) position += n;
+    if (position < 0 || position >= n)
+      throw py::index_error(fmt::format("frame {} of {}", position, n));
+    Expected<Frame> f = [&] {
+      py::gil_scoped_release release;
+      return source->read(static_cast<std::size_t>(position));
+    }();
+    return frameToDict(unwrap(std::move(f)));
+  }
+};
+
+class Mapper {
+ public:
+  Mapper(double resolution_m, double max_range_m, double min_depth_m, double max_depth_m,
+         int stride_px, bool exact_rays, int threads) {
+    map::MapOptions mo;
+    mo.resolution_m = resolution_m;
+    check(mo.validate());
+    if (stride_px < 1) valueError("stride_px: must be >= 1");
+    if (threads < 1) valueError("threads: must be >= 1");
+    if (!(min_depth_m >= 0 && max_depth_m > min_depth_m))
+      valueError("min_depth_m / max_depth_m: need 0 <= min_depth_m < max_depth_m");
+    map_ = std::make_shared<map::VoxelMap>(mo);
+    cloud_.stride_px = stride_px;
+    cloud_.min_depth_m = min_depth_m;
+    cloud_.max_depth_m = max_depth_m;
+    integration_.max_range_m = max_range_m;
+    integration_.threads = threads;
+    integration_.ray_subsampling =
+        exact_rays ? map::RaySubsampling::kNone : map::RaySubsampling::kPerEndpointOctant;
+  }
+
+  py::dict addFrame(const py::handle& depth_obj, const py::handle& color_obj,
+                    const py::handle& K_obj, const py::handle& T_obj,
+                    const py::handle& labels_obj) {
+    const auto depth = checkedArray<float>(depth_obj, "depth_m", {-1, -1});
+    const auto h = static_cast<int>(depth.shape(0)), w = static_cast<int>(depth.shape(1));
+    const auto K = checkedArray<double>(K_obj, "K", {3, 3});
+    const auto T = checkedArray<double>(T_obj, "T_world_sensor", {4, 4});
+    Frame f;
+    f.index = frames_;
+    f.source = fmt::format("frame {}", frames_);
+    f.depth_m = Image<float>(w, h);
+    std::memcpy(f.depth_m.data(), depth.data(), f.depth_m.size() * sizeof(float));
+    if (!color_obj.is_none()) {
+      const auto color = checkedArray<std::uint8_t>(color_obj, "color", {h, w, 3});
+      f.color = Image<Rgb8>(w, h);
+      std::memcpy(f.color.data(), color.data(), f.color.size() * 3);
+    }
+    if (!labels_obj.is_none()) {
+      const auto labels = checkedArray<std::uint8_t>(labels_obj, "labels", {h, w});
+      f.categories = Image<std::uint8_t>(w, h);
+      std::memcpy(f.categories.data(), labels.data(), f.categories.size());
+    }
+    const double* k = K.data();
+    if (k[1] != 0 || k[3] != 0 || k[6] != 0 || k[7] != 0 || k[8] != 1)
+      valueError("K: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]");
+    f.intrinsics = {w, h, k[0], k[4], k[2], k[5]};
+    if (const Status s = f.intrinsics.validate("K"); !s) valueError(s.error().message);
+    Eigen::Matrix4d T_m;
+    const double* t = T.data();
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) T_m(r, c) = t[4 * r + c];
+    auto pose = rigidTransformFromMatrix(T_m, "T_world_sensor");
+    if (!pose) valueError(pose.error().message);
+    f.T_W_S = *pose;
+
+    map::ScanStats s;
+    io::CloudStats cloud_stats;
+    {
+      auto scan = pipeline::frameToWorldScan(f, cloud_);
+      if (!scan) {
+        throw LibraryError(scan.error().message);
+      }
+      cloud_stats = scan->cloud_stats;
+      s = map_->integrateScan(scan->origin_W, scan->cloud_W, integration_);
+    }
+    ++frames_;
+    return py::dict("points"_a = s.points, "hit_voxels"_a = s.hit_voxels,
+                    "free_voxels"_a = s.free_voxels, "skipped_nonfinite"_a = s.skipped_nonfinite,
+                    "invalid_depth"_a = cloud_stats.invalid_depth,
+                    "out_of_depth_range"_a = cloud_stats.out_of_range);
+  }
+
+  [[nodiscard]] const MapPtr& map() const { return map_; }
+  [[nodiscard]] std::size_t frames() const { return frames_; }
+
+ private:
+  MapPtr map_;
+  io::CloudOptions cloud_;
+  map::IntegrationOptions integration_;
+  std::size_t frames_ = 0;
+};
+
+}  // namespace
+}  // namespace sonomap::python
+
+PYBIND11_MODULE(sonomap, m) {
+  using namespace sonomap;
+  using namespace sonomap::python;
+  m.doc() = "sonomap: 3-D occupancy maps with acoustic materials, room acoustics and simulation.";
+
+  py::register_exception<LibraryError>(m, "Error", PyExc_RuntimeError);
+  m.attr("Error").attr("__doc__") =
+      "An error reported by the sonomap library (bad file, bad options, ...).";
+
+  py::class_<map::VoxelMap, MapPtr>(m, "Map",
+                                    "An occupancy map with colors and material histograms.")
+      .def(py::init([](double resolution_m) {
+             map::MapOptions o;
+             o.resolution_m = resolution_m;
+             check(o.validate());
+             return std::make_shared<map::VoxelMap>(o);
+           }),
+           "resolution_m"_a = 0.05, "An empty map with the given voxel size (metres).")
+      .def(
+          "save",
+          [](const map::VoxelMap& self, const std::string& path) {
+            check(map::saveMap(self, path));
+          },
+          "path"_a, "Writes the map as a .smap file (atomically).")
+      .def_property_readonly("resolution_m", &map::VoxelMap::resolution_m,
+                             "Voxel edge length, metres.")
+      .def("bounds", &boundsDict,
+           "Bounds of the occupied voxels: dict(min_m, max_m, min_key, max_key) (outer corners in "
+           "metres, inclusive keys); an empty dict for a map without occupied voxels.")
+      .def_property_readonly("occupied_count",
+                             [](const map::VoxelMap& self) { return self.stats().occupied_voxels; })
+      .def_property_readonly("free_count",
+                             [](const map::VoxelMap& self) { return self.stats().free_voxels; })
+      .def_property_readonly("observed_count",
+                             [](const map::VoxelMap& self) { return self.stats().observed_voxels; })
+      .def(
+          "stats",
+          [](const map::VoxelMap& self) {
+            const auto s = self.stats();
+            return py::dict(
+                "blocks"_a = s.blocks, "observed_voxels"_a = s.observed_voxels,
+                "occupied_voxels"_a = s.occupied_voxels, "free_voxels"_a = s.free_voxels,
+                "attribute_voxels"_a = s.attribute_voxels, "memory_bytes"_a = s.memory_bytes);
+          },
+          "Counts and memory of the map as a dict.")
+      .def("voxels", &voxelArrays,
+           "The occupied voxels as numpy arrays (copies): centers (N,3) float64 [m], keys (N,3) "
+           "int32, log_odds (N,) float32, colors (N,3) uint8, material (N,) uint8 (255 unknown), "
+           "confidence (N,) float32, histograms (N,9) uint16 (bins 0-7 categories, 8 unknown). "
+           "Ordered by block key, then x-fastest inside each 8^3 block.")
+      .def("occupancy_at", &occupancyAt, "points"_a,
+           "Occupancy probability of the voxel containing each point ((N,3) or (3,)); NaN where "
+           "unknown.")
+      .def("material_at", &materialAt, "points"_a,
+           "Material category of the voxel containing each point; 255 where unknown or never hit.")
+      .def(
+          "cast_ray", &castRay, "origin"_a, "direction"_a, "max_range"_a,
+          "Center (3,) of the first occupied voxel along the ray, or None within max_range metres.")
+      .def("acoustics", &roomAcoustics, "temperature_c"_a = 20.0, "humidity_percent"_a = 50.0,
+           "pressure_kpa"_a = 101.325, "air_absorption"_a = true, "envelope"_a = true,
+           "unknown_material"_a = "", "materials"_a = py::none(), "assignment"_a = py::none(),
+           "The room acoustics report (as `sonomap acoustics --json`) as a dict.")
+      .def("__repr__", [](const map::VoxelMap& self) {
+        return fmt::format("<sonomap.Map resolution_m={} occupied={}>", self.resolution_m(),
+                           self.stats().occupied_voxels);
+      });
+
+  m.def(
+      "load_map",
+      [](const std::string& path) {
+        return std::make_shared<map::VoxelMap>(unwrap(map::loadMap(path)));
+      },
+      "path"_a, "Reads a .smap map file; raises sonomap.Error naming the problem.");
+
+  m.def(
+      "simulate", &simulate, "map"_a, "sources"_a, "receivers"_a, "rays"_a = 100000, "order"_a = 3,
+      "duration_s"_a = 2.0, "seed"_a = 1, "threads"_a = 0, "temperature_c"_a = 20.0,
+      "humidity_percent"_a = 50.0, "pressure_kpa"_a = 101.325, "air_absorption"_a = true,
+      "envelope"_a = true, "scattering"_a = 0.1, "impulse_responses"_a = true,
+      "unknown_material"_a = "", "materials"_a = py::none(), "assignment"_a = py::none(),
+      "Image sources + ray tracing between every source and receiver ((N,3) positions, metres). "
+      "Returns the `sonomap simulate --json` dict plus impulse_responses (list of float32 arrays, "
+      "source-major) and sample_rate_hz.");
+
+  py::class_<Dataset>(m, "Dataset", "A random-access sequence of RGB-D frames.")
+      .def("__len__", [](const Dataset& d) { return d.source->size(); })
+      .def("__getitem__", &Dataset::read, "position"_a,
+           "Frame dict: depth (H,W) float32 [m], color (H,W,3) uint8 or None, labels (H,W) uint8 "
+           "or None, K (3,3), pose (4,4) T_world_sensor, index, timestamp_s, source.")
+      .def("__iter__",
+           [](py::object self) {
+             return py::module_::import("builtins")
+                 .attr("map")(self.attr("__getitem__"),
+                              py::module_::import("builtins").attr("range")(py::len(self)));
+           })
+      .def_property_readonly("description",
+                             [](const Dataset& d) { return d.source->description(); });
+
+  m.def(
+      "open_dataset",
+      [](const std::string& path) { return Dataset{unwrap(io::openDataset(path))}; }, "path"_a,
+      "Opens a dataset folder (7-Scenes, TUM RGB-D) or 'synthetic:office[:N]' (as the CLI).");
+
+  py::class_<Mapper>(m, "Mapper", "Integrates RGB-D frames into a Map as `sonomap map` does.")
+      .def(py::init<double, double, double, double, int, bool, int>(), "resolution_m"_a = 0.05,
+           "max_range_m"_a = -1.0, "min_depth_m"_a = 0.1, "max_depth_m"_a = 4.0, "stride_px"_a = 1,
+           "exact_rays"_a = false, "threads"_a = 2,
+           "Options as the CLI's (map.resolution_m, map.max_range_m, input.*, map.exact_rays, "
+           "map.threads).")
+      .def("add_frame", &Mapper::addFrame, "depth_m"_a, "color"_a, "K"_a, "T_world_sensor"_a,
+           "labels"_a = py::none(),
+           "Back-projects one frame (depth (H,W) float32 metres, color (H,W,3) uint8, K (3,3) "
+           "float64, "
+           "T_world_sensor (4,4) float64, labels (H,W) uint8 category ids) and integrates it. "
+           "Returns "
+           "the scan's counts.")
+      .def("finish", &Mapper::map, "The map built so far (shared with .map).")
+      .def_property_readonly("map", &Mapper::map)
+      .def_property_readonly("frames", &Mapper::frames);
+}
