@@ -44,6 +44,21 @@ Expected<WorldScan> frameToWorldScan(const Frame& frame, const io::CloudOptions&
   return scan;
 }
 
+Status PoseJumpGuard::check(const WorldScan& scan, const MapGuard& guard) {
+  if (previous_W_ && guard.max_pose_jump_m > 0) {
+    const double jump_m = (scan.origin_W - *previous_W_).cast<double>().norm();
+    if (!(jump_m <= guard.max_pose_jump_m)) {
+      return makeError(
+          "frame {}: the sensor moved {:.6g} m since frame {} (at most {:g} m between frames): "
+          "its pose is probably wrong (a unit, or a corrupt pose file)",
+          scan.frame_index, jump_m, previous_index_, guard.max_pose_jump_m);
+    }
+  }
+  previous_W_ = scan.origin_W;
+  previous_index_ = scan.frame_index;
+  return {};
+}
+
 Status checkExtent(const WorldScan& scan, const MapGuard& guard) {
   if (!guard.extent_W) return {};
   const Eigen::AlignedBox3d& box = *guard.extent_W;
@@ -110,6 +125,7 @@ Expected<GeometryMappingStats> mapGeometry(const io::FrameSource& source, map::V
   const std::size_t total = range->last - range->first;
   // One frame of look-ahead: decoding JPEG/PNG overlaps with ray casting.
   std::future<Expected<WorldScan>> next = std::async(std::launch::async, load, range->first);
+  PoseJumpGuard pose_jumps;
   for (std::size_t position = range->first; position < range->last; ++position) {
     Expected<WorldScan> scan = next.get();
     if (position + 1 < range->last) next = std::async(std::launch::async, load, position + 1);
@@ -117,7 +133,9 @@ Expected<GeometryMappingStats> mapGeometry(const io::FrameSource& source, map::V
       if (next.valid()) next.wait();
       return scan.error();
     }
-    if (Status guarded = checkExtent(*scan, options.guard); !guarded) {
+    Status guarded = checkExtent(*scan, options.guard);
+    if (guarded) guarded = pose_jumps.check(*scan, options.guard);
+    if (!guarded) {
       if (next.valid()) next.wait();
       return guarded.error();
     }

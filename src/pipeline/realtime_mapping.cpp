@@ -233,6 +233,7 @@ Expected<RealtimeStats> mapRealtime(const io::FrameSource& source, map::VoxelMap
       stats.labelling_ms.push_back(job.labelling_ms);
       stats.label_latency_ms.push_back(msBetween(job.arrived, Clock::now()));
     };
+    PoseJumpGuard pose_jumps;
     while (!failure) {
       std::optional<Arrival> arrival = queue.pop();
       if (!arrival) break;
@@ -252,8 +253,10 @@ Expected<RealtimeStats> mapRealtime(const io::FrameSource& source, map::VoxelMap
       scan.frame_index = frame.index;
       scan.origin_W = frame.T_W_S.translation().cast<float>();
       scan.cloud_W = io::transformCloud(*cloud_S, frame.T_W_S);
-      if (Status s = checkExtent(scan, options.guard); !s) {
-        failure = s.error();
+      Status guarded = checkExtent(scan, options.guard);
+      if (guarded) guarded = pose_jumps.check(scan, options.guard);
+      if (!guarded) {
+        failure = guarded.error();
         break;
       }
       const map::ScanStats s = map.integrateScan(scan.origin_W, scan.cloud_W, options.integration);

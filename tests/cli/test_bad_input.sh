@@ -53,6 +53,9 @@ map() { "$bin" map "$1" -o "$tmp/out" --no-labels "${@:2}"; }
 # --- 7-Scenes folders --------------------------------------------------------------------------
 seven s 1500
 if map s >/dev/null 2>&1; then ok "good 7-Scenes folder maps"; else fail "good 7-Scenes folder maps"; fi
+printf '1 0 0 1000000\n0 1 0 0\n0 0 1 0\n0 0 0 1\n' >s/frame-000001.pose.txt
+expect_error "1000 km pose jump" "sonomap: error: frame 1: the sensor moved 1e+06 m since frame 0 (at most 50 m between frames): its pose is probably wrong (a unit, or a corrupt pose file)" map s -o out --no-labels
+expect_error "1000 km pose jump, real-time" "sonomap: error: frame 1: the sensor moved 1e+06 m since frame 0 (at most 50 m between frames): its pose is probably wrong (a unit, or a corrupt pose file)" map s -o out --no-labels --realtime
 printf '2 0 0 0\n0 2 0 0\n0 0 2 0\n0 0 0 1\n' >s/frame-000001.pose.txt
 expect_error "scaled pose" "sonomap: error: s/frame-000001.pose.txt: pose is not a rigid transform (rotation is not orthonormal, |R^T R - I| = 3)" map s -o out --no-labels
 printf '1 0.5 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n' >s/frame-000001.pose.txt

@@ -50,6 +50,21 @@ struct MapGuard {
   std::size_t max_memory_bytes = 0;  ///< map memory (VoxelMap::memoryBytes); 0: no limit
   /// Sensor origins and points must lie in this world-frame box; empty: no limit.
   std::optional<Eigen::AlignedBox3d> extent_W;
+  /// The sensor may move at most this far between consecutive frames: a larger step is a wrong
+  /// pose (millimetres read as metres, a corrupt pose file), reported with its frame before it
+  /// spreads the map over kilometres. A robot at 30 Hz moves centimetres per frame; <= 0: off.
+  double max_pose_jump_m = 50.0;
+};
+
+/// Remembers the previous frame's sensor origin; check() errors when a frame's origin is more
+/// than guard.max_pose_jump_m from it, naming both frames.
+class PoseJumpGuard {
+ public:
+  [[nodiscard]] Status check(const WorldScan& scan, const MapGuard& guard);
+
+ private:
+  std::optional<Eigen::Vector3f> previous_W_;
+  std::size_t previous_index_ = 0;
 };
 
 /// Errors if the scan's origin or a point leaves the guard's extent (checked before integrating).
