@@ -220,7 +220,7 @@ class ViewServerTest(unittest.TestCase):
             while time.monotonic() < deadline and status != 200:
                 try:
                     status = get(port, "/map/acoustics.json")[0]
-                except OSError:
+                except (OSError, IndexError):  # refused, or closed unanswered while still full
                     time.sleep(0.1)
             self.assertEqual(status, 200, "no answer after the idle connections closed")
         finally:
