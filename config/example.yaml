@@ -13,7 +13,9 @@ map:
   resolution_m: 0.05   # voxel edge
   max_range_m: -1      # rays longer than this only clear space; <= 0: no limit
   threads: 2           # ray-casting threads
-  exact_rays: false    # true: one free-space ray per point, OctoMap's result voxel for voxel
+  rays: octant         # free-space rays: octant (first ray into each octant of an endpoint voxel),
+                       # exact (every point's ray, OctoMap's result voxel for voxel), voxel (one
+                       # ray per endpoint voxel to its centre, OctoMap's discretize mode, fastest)
   max_memory_mib: 0    # stop with an error when the map grows beyond this; 0: no limit
   extent_m: []         # [min_x, min_y, min_z, max_x, max_y, max_z]: points outside stop the run
 

@@ -222,8 +222,7 @@ Scores evaluateDataset(const std::string& dataset, const pipeline::MapConfig& co
   options.cloud.max_depth_m = config.input.max_depth_m;
   options.integration.max_range_m = config.map.max_range_m;
   options.integration.threads = config.map.threads;
-  options.integration.ray_subsampling =
-      config.map.exact_rays ? map::RaySubsampling::kNone : map::RaySubsampling::kPerEndpointOctant;
+  options.integration.ray_subsampling = pipeline::raySubsamplingOf(config.map.rays);
   // Called once per frame, in order, on the loading thread: it owns the truth and the matrices.
   options.labeler = [&](const Frame& frame, PointCloud& cloud_S) -> Status {
     if (frame.categories.empty()) {

@@ -120,8 +120,7 @@ void runMap(const MapArgs& args) {
   map::IntegrationOptions integration;
   integration.max_range_m = config.map.max_range_m;
   integration.threads = config.map.threads;
-  integration.ray_subsampling =
-      config.map.exact_rays ? map::RaySubsampling::kNone : map::RaySubsampling::kPerEndpointOctant;
+  integration.ray_subsampling = pipeline::raySubsamplingOf(config.map.rays);
 
   std::fprintf(stderr, "sonomap map: %s\n", source->description().c_str());
   const auto labeling = orFail(PerceptionLabeling::create(config.perception, "sonomap map"));

@@ -70,10 +70,19 @@ void addMapConfigOptions(CLI::App* cmd, ConfigFlags& a) {
   option(cmd, a, "--max-range", "Rays longer than this only clear space (m; <= 0: off)",
          &MapConfig::map, &MapConfig::Map::max_range_m);
   option(cmd, a, "--threads", "Ray-casting threads", &MapConfig::map, &MapConfig::Map::threads);
-  flag(cmd, a, "--exact-rays",
-       "Cast every point's free-space ray (OctoMap's result voxel for voxel; slower than the "
-       "default, one ray per octant of each endpoint voxel)",
-       &MapConfig::Map::exact_rays, &MapConfig::map, true);
+  choice(cmd, a, "--rays",
+         "Free-space rays: octant (per endpoint voxel, the first ray into each of its 8 "
+         "octants), exact (every point's ray, OctoMap's result voxel for voxel; slowest) or voxel "
+         "(one ray per endpoint voxel to its centre, OctoMap's discretize mode; fastest)",
+         {"octant", "exact", "voxel"}, &MapConfig::map, &MapConfig::Map::rays,
+         &pipeline::parseRayMode, &pipeline::toString);
+  {
+    const std::string help = "Same as --rays exact";
+    CLI::Option* exact = cmd->add_flag("--exact-rays", help);
+    a.overrides.push_back([exact](MapConfig& c) {
+      if (exact->count() > 0) c.map.rays = pipeline::RayMode::kExact;
+    });
+  }
   option(cmd, a, "--max-memory", "Stop with an error when the map exceeds this (MiB; 0: off)",
          &MapConfig::map, &MapConfig::Map::max_memory_mib);
   option(cmd, a, "--model",

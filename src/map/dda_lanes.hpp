@@ -129,10 +129,9 @@ void walkLanes(Next&& next, Mark&& mark) {
     r.t0 = _mm_add_pd(r.t0, _mm_and_pd(m0, r.d0));
     r.t1 = _mm_add_pd(r.t1, _mm_and_pd(m1, r.d1));
     r.t2 = _mm_add_pd(r.t2, _mm_and_pd(m2, r.d2));
-    const __m128i step_idx =
-        _mm_or_si128(_mm_or_si128(_mm_and_si128(_mm_castpd_si128(m0), r.s0),
-                                  _mm_and_si128(_mm_castpd_si128(m1), r.s1)),
-                     _mm_and_si128(_mm_castpd_si128(m2), r.s2));
+    const __m128i step_idx = _mm_or_si128(_mm_or_si128(_mm_and_si128(_mm_castpd_si128(m0), r.s0),
+                                                       _mm_and_si128(_mm_castpd_si128(m1), r.s1)),
+                                          _mm_and_si128(_mm_castpd_si128(m2), r.s2));
     r.idx = _mm_add_epi64(r.idx, step_idx);
     __m128i eq = _mm_cmpeq_epi32(r.idx, r.tgt);
     eq = _mm_and_si128(eq, _mm_shuffle_epi32(eq, _MM_SHUFFLE(2, 3, 0, 1)));

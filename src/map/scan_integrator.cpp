@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "dda_lanes.hpp"
+#include "heap_bytes.hpp"
 #include "sonomap/map/ray_traversal.hpp"
 
 namespace sonomap::map {
@@ -23,6 +24,44 @@ void ScanScratch::reset(const VoxelKey& min_key, const VoxelKey& max_key) {
   if (dense_) {
     const auto n = static_cast<std::size_t>(cells);
     if (dense_index_.size() < n) dense_index_.resize(n, -1);
+  }
+}
+
+void ScanScratch::resetSparse() {
+  clear();
+  dense_ = false;
+}
+
+void ScanScratch::reindex(const VoxelKey& min_key, const VoxelKey& max_key) {
+  if (dense_) return;
+  const std::int32_t slots = static_cast<std::int32_t>(slot_keys_.size());
+  // reset() would drop the slots: keep them, and index them over the box.
+  std::vector<VoxelKey> keys;
+  keys.swap(slot_keys_);
+  std::vector<BlockMask> free;
+  free.swap(free_);
+  std::vector<BlockMask> hit;
+  hit.swap(hit_);
+  std::vector<std::int32_t> counter_index;
+  counter_index.swap(counter_index_);
+  std::vector<std::array<std::uint8_t, kBlockVoxels>> counters;
+  counters.swap(counters_);
+  reset(min_key, max_key);
+  keys.swap(slot_keys_);
+  free.swap(free_);
+  hit.swap(hit_);
+  counter_index.swap(counter_index_);
+  counters.swap(counters_);
+  if (!dense_) {
+    for (std::int32_t s = 0; s < slots; ++s) sparse_index_.emplace(slot_keys_[s], s);
+    return;
+  }
+  for (std::int32_t s = 0; s < slots; ++s) {
+    const VoxelKey& b = slot_keys_[s];
+    const std::int64_t i =
+        ((std::int64_t{b.z} - min_block_.z) * dims_y_ + (b.y - min_block_.y)) * dims_x_ +
+        (b.x - min_block_.x);
+    dense_index_[static_cast<std::size_t>(i)] = s;
   }
 }
 
@@ -89,6 +128,22 @@ std::uint8_t* ScanScratch::counters(int slot) {
   return counters_[static_cast<std::size_t>(index)].data();
 }
 
+std::size_t ScanScratch::heapBytes() const {
+  return detail::heapBytes(dense_index_) + detail::heapBytes(sparse_index_) +
+         detail::heapBytes(slot_keys_) + detail::heapBytes(free_) + detail::heapBytes(hit_) +
+         detail::heapBytes(counter_index_) + detail::heapBytes(counters_);
+}
+
+std::size_t DenseFreeGrid::heapBytes() const { return detail::heapBytes(bits_); }
+
+std::size_t ScanIntegrator::heapBytes() const {
+  std::size_t bytes =
+      detail::heapBytes(rays_) + detail::heapBytes(scratch_) + detail::heapBytes(grids_);
+  for (const ScanScratch& s : scratch_) bytes += s.heapBytes();
+  for (const DenseFreeGrid& g : grids_) bytes += g.heapBytes();
+  return bytes;
+}
+
 bool DenseFreeGrid::reset(const VoxelKey& min_key, const VoxelKey& max_key,
                           std::size_t max_voxels) {
   // One voxel of margin: rounding can carry a walk one voxel past its segment's box.
@@ -140,6 +195,22 @@ namespace {
   return {fastCoordToKey(static_cast<double>(p.x()), inv_resolution),
           fastCoordToKey(static_cast<double>(p.y()), inv_resolution),
           fastCoordToKey(static_cast<double>(p.z()), inv_resolution)};
+}
+
+// hasVoxelKey and fastKey with one multiplication per coordinate (the same products).
+[[nodiscard]] inline bool checkedFastKey(const Eigen::Vector3f& p, double inv_resolution,
+                                         VoxelKey& key) {
+  constexpr double kMaxKey = 1073741760.0;  // hasVoxelKey's bound
+  const double x = static_cast<double>(p.x()) * inv_resolution;
+  const double y = static_cast<double>(p.y()) * inv_resolution;
+  const double z = static_cast<double>(p.z()) * inv_resolution;
+  if (!(std::abs(x) < kMaxKey && std::abs(y) < kMaxKey && std::abs(z) < kMaxKey)) return false;
+  const auto floorKey = [](double v) {
+    const auto t = static_cast<std::int64_t>(v);
+    return static_cast<std::int32_t>(t - (v < static_cast<double>(t) ? 1 : 0));
+  };
+  key = {floorKey(x), floorKey(y), floorKey(z)};
+  return true;
 }
 
 // Capacity kept between scans; grows by half again so that scans of slowly growing size do
@@ -216,110 +287,231 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
     return stats;
   }
 
-  // Pass 1: the key bounds of everything a ray can touch: the finite points and the origin,
-  // clipped to the max-range cube around the origin (truncated ends lie inside both).
   const std::size_t n = cloud_W.size();
   const Eigen::Vector3f* points = cloud_W.points.data();
-  Eigen::Vector3f lo = origin_W;
-  Eigen::Vector3f hi = origin_W;
-  std::size_t finite = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3f& p = points[i];
-    if (!hasVoxelKey(p, inv_resolution)) continue;
-    ++finite;
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  stats.skipped_nonfinite = n - finite;
-  if (finite == 0) return stats;
-  VoxelKey min_key = pointToKey(lo, inv_resolution);
-  VoxelKey max_key = pointToKey(hi, inv_resolution);
-  // (A max range beyond the key range limits nothing the box does not already.)
-  if (limited && options.max_range_m * inv_resolution < 1e9) {
-    const VoxelKey reach_lo = pointToKey(
-        Eigen::Vector3d(origin_W.cast<double>().array() - options.max_range_m), inv_resolution);
-    const VoxelKey reach_hi = pointToKey(
-        Eigen::Vector3d(origin_W.cast<double>().array() + options.max_range_m), inv_resolution);
-    // One voxel of slack on each side for the float rounding of truncated ends.
-    min_key = {std::max(min_key.x, reach_lo.x) - 1, std::max(min_key.y, reach_lo.y) - 1,
-               std::max(min_key.z, reach_lo.z) - 1};
-    max_key = {std::min(max_key.x, reach_hi.x) + 1, std::min(max_key.y, reach_hi.y) + 1,
-               std::min(max_key.z, reach_hi.z) + 1};
-  }
-
-  const int threads = std::clamp(options.threads, 1, 64);
-  if (scratch_.size() < static_cast<std::size_t>(threads)) scratch_.resize(threads);
-  for (int t = 0; t < threads; ++t) scratch_[t].reset(min_key, max_key);
-  ScanScratch& primary = scratch_[0];
-
-  // Pass 2, one sweep in cloud order: endpoint voxels into the hit masks, ray ends, and the
-  // optional ray subsampling, stratified: each endpoint voxel is split into 2x2x2 cells and the
-  // first ray (in cloud order) ending in each cell is kept, so the kept rays of a voxel spread
-  // over the bundle of rays that end in it.
   const bool has_colors = cloud_W.colors.size() == n;
   const bool has_categories = cloud_W.categories.size() == n;
   const bool has_weights = has_categories && cloud_W.label_weights.size() == n;
   const bool keep_hits = has_colors || has_categories;
   const bool octants = options.ray_subsampling == RaySubsampling::kPerEndpointOctant;
-  rays_.clear();
-  hit_points_.clear();
-  hit_keys_.clear();
-  reserveAtLeast(rays_, finite);
-  if (keep_hits) {
-    reserveAtLeast(hit_points_, finite);
-    reserveAtLeast(hit_keys_, finite);
-  }
-  {
-    const double inv_half = 2.0 * inv_resolution;
-    VoxelKey cached_block{std::numeric_limits<std::int32_t>::min(), 0, 0};
-    int slot = -1;
-    BlockMask* hit_mask = nullptr;
-    std::uint8_t* taken = nullptr;
-    for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3f& p = points[i];
-      if (!hasVoxelKey(p, inv_resolution)) continue;
-      Eigen::Vector3f end = p;
-      const bool beyond = limited && rayLength(origin_W, p) > options.max_range_m;
-      if (beyond) {
-        end = truncateRay(origin_W, p, options.max_range_m);
-        ++stats.beyond_max_range;
+  const bool per_voxel = options.ray_subsampling == RaySubsampling::kPerEndpointVoxel;
+  // Color and material of the endpoint voxels, point by point in cloud order, during the same
+  // sweep (a list of hit points for a later pass was twice the cloud's memory traffic).
+  // Neighbouring points mostly share a voxel: its attributes are looked up once per run. The
+  // attributes layer is independent of the log-odds that pass 4 updates.
+  VoxelKey attr_block_key{std::numeric_limits<std::int32_t>::min(), 0, 0};
+  VoxelKey attr_key{};
+  VoxelBlock* attr_block = nullptr;
+  VoxelAttributes* attributes = nullptr;
+  auto addAttributes = [&](std::size_t i, const VoxelKey& key) {
+    if (attributes == nullptr || key != attr_key) {
+      const VoxelKey block_key = blockKeyOf(key);
+      if (block_key != attr_block_key) {
+        attr_block_key = block_key;
+        attr_block = &map.blockAt(block_key);
       }
-      // The key at half the voxel size gives the octant; floor(2x) >> 1 == floor(x) exactly
-      // (scaling by 2 is exact in binary floating point).
+      // Valid until the next attributesFor on this block (which may insert).
+      attributes = &attr_block->attributesFor(localIndexOf(key));
+      attr_key = key;
+    }
+    if (has_colors) attributes->addColor(cloud_W.colors[i]);
+    if (has_categories) {
+      attributes->histogram.add(cloud_W.categories[i],
+                                has_weights ? cloud_W.label_weights[i] : std::uint8_t{1});
+    }
+  };
+  const int threads = std::clamp(options.threads, 1, 64);
+  if (scratch_.size() < static_cast<std::size_t>(threads)) scratch_.resize(threads);
+  ScanScratch& primary = scratch_[0];
+  rays_.clear();
+  VoxelKey min_key{};
+  VoxelKey max_key{};
+
+  // Per-voxel mode (OctoMap's computeDiscreteUpdate) in a single sweep over the cloud: the
+  // cloud is read once (its first, cache-cold read was a third of the time), slots are found
+  // in a hash map until the bounds are known, then indexed over the box like pass 1 would.
+  auto sweepPerVoxel = [&]() -> bool {
+    primary.resetSparse();
+    const bool bounded = limited && options.max_range_m * inv_resolution < 1e9;
+    VoxelKey reach_min{}, reach_max{};
+    if (bounded) {
+      const VoxelKey lo = pointToKey(
+          Eigen::Vector3d(origin_W.cast<double>().array() - options.max_range_m), inv_resolution);
+      const VoxelKey hi = pointToKey(
+          Eigen::Vector3d(origin_W.cast<double>().array() + options.max_range_m), inv_resolution);
+      reach_min = {lo.x - 1, lo.y - 1, lo.z - 1};
+      reach_max = {hi.x + 1, hi.y + 1, hi.z + 1};
+    }
+    min_key = max_key = pointToKey(origin_W, inv_resolution);
+    auto grow = [&](const VoxelKey& k) {
+      min_key = {std::min(min_key.x, k.x), std::min(min_key.y, k.y), std::min(min_key.z, k.z)};
+      max_key = {std::max(max_key.x, k.x), std::max(max_key.y, k.y), std::max(max_key.z, k.z)};
+    };
+    auto centreOf = [&](const VoxelKey& k) {  // OctoMap's keyToCoord, as a float point
+      return Eigen::Vector3f(static_cast<float>(keyToCoord(k.x, resolution)),
+                             static_cast<float>(keyToCoord(k.y, resolution)),
+                             static_cast<float>(keyToCoord(k.z, resolution)));
+    };
+    // Each endpoint voxel's state, in its slot's counters.
+    constexpr std::uint8_t kUnseen = 0, kHit = 1, kBeyondRange = 2;
+    VoxelKey cached_block{std::numeric_limits<std::int32_t>::min(), 0, 0};
+    BlockMask* hit_mask = nullptr;
+    std::uint8_t* state_of = nullptr;
+    VoxelKey last_far_key{std::numeric_limits<std::int32_t>::min(), 0, 0};
+    std::size_t finite = 0;
+    VoxelKey run_key{std::numeric_limits<std::int32_t>::min(), 0, 0};  // last hit voxel
+    for (std::size_t i = 0; i < n; ++i) {
+      // The sweep is bound by the cloud's cold read.
+      if (i + 64 < n) __builtin_prefetch(points + i + 64);
+      const Eigen::Vector3f& p = points[i];
+      // The key of the point as given (before any range test), one ray to the key's centre;
+      // the range test and the truncation use that centre, so a voxel is a hit for all of its
+      // points or for none.
       VoxelKey key;
-      int octant = 0;
-      if (octants) {
-        const VoxelKey half = fastKey(end, inv_half);
-        key = {half.x >> 1, half.y >> 1, half.z >> 1};
-        octant = (half.x & 1) | ((half.y & 1) << 1) | ((half.z & 1) << 2);
-      } else {
-        key = fastKey(end, inv_resolution);
+      if (!checkedFastKey(p, inv_resolution, key)) continue;
+      ++finite;
+      if (key == run_key) {  // neighbouring points mostly share a voxel: already a hit
+        if (keep_hits) addAttributes(i, key);
+        continue;
+      }
+      if (bounded && (key.x < reach_min.x || key.y < reach_min.y || key.z < reach_min.z ||
+                      key.x > reach_max.x || key.y > reach_max.y || key.z > reach_max.z)) {
+        // Outside the max-range cube, so its centre is beyond range too: no slot. A repeated
+        // ray (same centre, same voxels) changes nothing; skipping the repeats of consecutive
+        // points is only a saving.
+        ++stats.beyond_max_range;
+        if (key == last_far_key) continue;
+        last_far_key = key;
+        const Eigen::Vector3f end = truncateRay(origin_W, centreOf(key), options.max_range_m);
+        rays_.push_back({end, fastKey(end, inv_resolution)});
+        grow(rays_.back().key);
+        continue;
       }
       const VoxelKey block = blockKeyOf(key);
       if (block != cached_block) {
         cached_block = block;
-        slot = primary.slotFor(block);
+        const int slot = primary.slotFor(block);
         hit_mask = &primary.hitMask(slot);
-        taken = nullptr;
+        state_of = primary.counters(slot);
       }
       const int local = localIndexOf(key);
-      if (!beyond) {
-        hit_mask->set(local);
-        if (keep_hits) {
-          hit_points_.push_back(static_cast<std::uint32_t>(i));
-          hit_keys_.push_back(key);
-        }
+      std::uint8_t& state = state_of[local];
+      if (state == kUnseen) {
+        Eigen::Vector3f end = centreOf(key);
+        const bool beyond = limited && rayLength(origin_W, end) > options.max_range_m;
+        if (beyond) end = truncateRay(origin_W, end, options.max_range_m);
+        state = beyond ? kBeyondRange : kHit;
+        // The end's own key, as computeRayKeys takes it (equal to `key` for the centre wherever
+        // float resolves half a voxel, i.e. |key| < 2^23).
+        rays_.push_back({end, fastKey(end, inv_resolution)});
+        grow(key);
+        grow(rays_.back().key);
       }
-      if (octants) {
-        if (taken == nullptr) taken = primary.counters(slot);
-        std::uint8_t& bits = taken[local];
-        const auto bit = static_cast<std::uint8_t>(1u << octant);
-        if ((bits & bit) != 0) continue;
-        bits = static_cast<std::uint8_t>(bits | bit);
+      if (state == kBeyondRange) {
+        ++stats.beyond_max_range;
+        continue;
       }
-      rays_.push_back({end, key});
+      hit_mask->set(local);
+      run_key = key;
+      if (keep_hits) addAttributes(i, key);
     }
-  }
+    stats.skipped_nonfinite = n - finite;
+    if (finite == 0) {
+      primary.clear();
+      return false;
+    }
+    primary.reindex(min_key, max_key);
+    for (int t = 1; t < threads; ++t) scratch_[t].reset(min_key, max_key);
+    return true;
+  };
+  if (per_voxel) {
+    if (!sweepPerVoxel()) return stats;
+  } else {
+    // Pass 1: the key bounds of everything a ray can touch: the finite points and the origin,
+    // clipped to the max-range cube around the origin (truncated ends lie inside both).
+    Eigen::Vector3f lo = origin_W;
+    Eigen::Vector3f hi = origin_W;
+    std::size_t finite = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3f& p = points[i];
+      if (!hasVoxelKey(p, inv_resolution)) continue;
+      ++finite;
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    stats.skipped_nonfinite = n - finite;
+    if (finite == 0) return stats;
+    min_key = pointToKey(lo, inv_resolution);
+    max_key = pointToKey(hi, inv_resolution);
+    // (A max range beyond the key range limits nothing the box does not already.)
+    if (limited && options.max_range_m * inv_resolution < 1e9) {
+      const VoxelKey reach_lo = pointToKey(
+          Eigen::Vector3d(origin_W.cast<double>().array() - options.max_range_m), inv_resolution);
+      const VoxelKey reach_hi = pointToKey(
+          Eigen::Vector3d(origin_W.cast<double>().array() + options.max_range_m), inv_resolution);
+      // One voxel of slack on each side for the float rounding of truncated ends.
+      min_key = {std::max(min_key.x, reach_lo.x) - 1, std::max(min_key.y, reach_lo.y) - 1,
+                 std::max(min_key.z, reach_lo.z) - 1};
+      max_key = {std::min(max_key.x, reach_hi.x) + 1, std::min(max_key.y, reach_hi.y) + 1,
+                 std::min(max_key.z, reach_hi.z) + 1};
+    }
+
+    for (int t = 0; t < threads; ++t) scratch_[t].reset(min_key, max_key);
+    reserveAtLeast(rays_, finite);
+
+    // Pass 2, one sweep in cloud order: endpoint voxels into the hit masks, ray ends, and the
+    // optional ray subsampling, stratified: each endpoint voxel is split into 2x2x2 cells and the
+    // first ray (in cloud order) ending in each cell is kept, so the kept rays of a voxel spread
+    // over the bundle of rays that end in it.
+    {
+      const double inv_half = 2.0 * inv_resolution;
+      VoxelKey cached_block{std::numeric_limits<std::int32_t>::min(), 0, 0};
+      int slot = -1;
+      BlockMask* hit_mask = nullptr;
+      std::uint8_t* taken = nullptr;
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3f& p = points[i];
+        if (!hasVoxelKey(p, inv_resolution)) continue;
+        Eigen::Vector3f end = p;
+        const bool beyond = limited && rayLength(origin_W, p) > options.max_range_m;
+        if (beyond) {
+          end = truncateRay(origin_W, p, options.max_range_m);
+          ++stats.beyond_max_range;
+        }
+        // The key at half the voxel size gives the octant; floor(2x) >> 1 == floor(x) exactly
+        // (scaling by 2 is exact in binary floating point).
+        VoxelKey key;
+        int octant = 0;
+        if (octants) {
+          const VoxelKey half = fastKey(end, inv_half);
+          key = {half.x >> 1, half.y >> 1, half.z >> 1};
+          octant = (half.x & 1) | ((half.y & 1) << 1) | ((half.z & 1) << 2);
+        } else {
+          key = fastKey(end, inv_resolution);
+        }
+        const VoxelKey block = blockKeyOf(key);
+        if (block != cached_block) {
+          cached_block = block;
+          slot = primary.slotFor(block);
+          hit_mask = &primary.hitMask(slot);
+          taken = nullptr;
+        }
+        const int local = localIndexOf(key);
+        if (!beyond) {
+          hit_mask->set(local);
+          if (keep_hits) addAttributes(i, key);
+        }
+        if (octants) {
+          if (taken == nullptr) taken = primary.counters(slot);
+          std::uint8_t& bits = taken[local];
+          const auto bit = static_cast<std::uint8_t>(1u << octant);
+          if ((bits & bit) != 0) continue;
+          bits = static_cast<std::uint8_t>(bits | bit);
+        }
+        rays_.push_back({end, key});
+      }
+    }
+  }  // pass 1 and 2
 
   // Pass 3: free space along every ray, split over threads with private scratch.
   const std::span<const RayEnd> all_rays(rays_);
@@ -414,33 +606,6 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
     }
   }
 
-  // Pass 5: color and material of the endpoint voxels, point by point in cloud order.
-  // Neighbouring points mostly share a voxel: its attributes are looked up once per run.
-  if (keep_hits) {
-    VoxelKey cached_block{std::numeric_limits<std::int32_t>::min(), 0, 0};
-    VoxelKey cached_key{};
-    VoxelBlock* block = nullptr;
-    VoxelAttributes* attributes = nullptr;
-    for (std::size_t j = 0; j < hit_points_.size(); ++j) {
-      const std::uint32_t i = hit_points_[j];
-      const VoxelKey& key = hit_keys_[j];
-      if (attributes == nullptr || key != cached_key) {
-        const VoxelKey block_key = blockKeyOf(key);
-        if (block_key != cached_block) {
-          cached_block = block_key;
-          block = &map.blockAt(block_key);
-        }
-        // Valid until the next attributesFor on this block (which may insert).
-        attributes = &block->attributesFor(localIndexOf(key));
-        cached_key = key;
-      }
-      if (has_colors) attributes->addColor(cloud_W.colors[i]);
-      if (has_categories) {
-        attributes->histogram.add(cloud_W.categories[i],
-                                  has_weights ? cloud_W.label_weights[i] : std::uint8_t{1});
-      }
-    }
-  }
   for (int t = 0; t < threads; ++t) scratch_[t].clear();
   return stats;
 }

@@ -36,8 +36,15 @@ class ScanScratch {
   BlockMask& hitMask(int slot) { return hit_[slot]; }
   /// Per-voxel counters of a slot (rays cast per endpoint voxel), zeroed on first use.
   std::uint8_t* counters(int slot);
+  /// Prepares for a scan whose bounds are not known yet: slots in a hash map.
+  void resetSparse();
+  /// After resetSparse(), once the bounds are known: indexes the slots so far over the box
+  /// [min_key, max_key] (which must hold them all) as reset() would.
+  void reindex(const VoxelKey& min_key, const VoxelKey& max_key);
   /// Releases the slots (keeps capacity).
   void clear();
+  /// Heap bytes held (at capacity).
+  [[nodiscard]] std::size_t heapBytes() const;
 
  private:
   static constexpr std::size_t kMaxDenseBlocks = std::size_t{1} << 24;  // 64 MiB of int32 index
@@ -81,6 +88,7 @@ class DenseFreeGrid {
   [[nodiscard]] VoxelKey firstBlock() const {
     return {min_[0] >> kBlockBits, min_[1] >> kBlockBits, min_[2] >> kBlockBits};
   }
+  [[nodiscard]] std::size_t heapBytes() const;
 
  private:
   std::int32_t min_[3] = {0, 0, 0};
@@ -92,13 +100,13 @@ class ScanIntegrator {
  public:
   ScanStats integrate(VoxelMap& map, const Eigen::Vector3f& origin_W, const PointCloud& cloud_W,
                       const IntegrationOptions& options);
+  /// Heap bytes of the buffers kept between scans.
+  [[nodiscard]] std::size_t heapBytes() const;
 
  private:
   std::vector<RayEnd> rays_;
-  std::vector<std::uint32_t> hit_points_;  // indices of points whose endpoint voxel is a hit
-  std::vector<VoxelKey> hit_keys_;         // their endpoint keys
-  std::vector<ScanScratch> scratch_;       // one per thread; [0] also holds the hits
-  std::vector<DenseFreeGrid> grids_;       // one per thread, for scans whose box is small enough
+  std::vector<ScanScratch> scratch_;  // one per thread; [0] also holds the hits
+  std::vector<DenseFreeGrid> grids_;  // one per thread, for scans whose box is small enough
 };
 
 }  // namespace sonomap::map

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "heap_bytes.hpp"
 #include "scan_integrator.hpp"
 #include "sonomap/map/ray_traversal.hpp"
 
@@ -115,17 +116,20 @@ std::optional<MapBounds> VoxelMap::occupiedBounds() const {
 }
 
 std::size_t VoxelMap::memoryBytes() const {
-  // Table: bucket array + one node (key, pointer, cached hash, next) per block; blocks; attribute
-  // arrays at their capacity.
-  std::size_t bytes = sizeof(VoxelMap) + blocks_.bucket_count() * sizeof(void*);
-  constexpr std::size_t kNodeBytes =
-      sizeof(void*) + sizeof(VoxelKey) + sizeof(void*) + sizeof(std::size_t);
+  // Every layer counts: the log-odds array of each block is usually its largest allocation.
+  std::size_t bytes = sizeof(VoxelMap) + detail::heapBytes(blocks_);
   for (const auto& [key, block] : blocks_) {
-    bytes +=
-        kNodeBytes + sizeof(VoxelBlock) + block->attributes.capacity() * sizeof(VoxelAttributes);
+    bytes += detail::heapBytes(sizeof(VoxelBlock)) + detail::heapBytes(block->log_odds) +
+             detail::heapBytes(block->attributes);
   }
   return bytes;
 }
+
+std::size_t VoxelMap::scratchBytes() const {
+  return detail::heapBytes(sizeof(ScanIntegrator)) + integrator_->heapBytes();
+}
+
+void VoxelMap::releaseScratch() { integrator_ = std::make_unique<ScanIntegrator>(); }
 
 MapStats VoxelMap::stats() const {
   MapStats s;
@@ -142,6 +146,7 @@ MapStats VoxelMap::stats() const {
     });
   }
   s.memory_bytes = memoryBytes();
+  s.scratch_bytes = scratchBytes();
   return s;
 }
 

@@ -69,7 +69,8 @@ Status checkExtent(const WorldScan& scan, const MapGuard& guard) {
 
 Status checkMemory(const map::VoxelMap& map, const MapGuard& guard, std::size_t frame_index) {
   if (guard.max_memory_bytes == 0) return {};
-  const std::size_t bytes = map.memoryBytes();
+  // The buffers a scan keeps (ray list, bit grids) are memory of the run too.
+  const std::size_t bytes = map.memoryBytes() + map.scratchBytes();
   if (bytes <= guard.max_memory_bytes) return {};
   constexpr double kMiB = 1024.0 * 1024.0;
   return makeError(

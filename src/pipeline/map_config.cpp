@@ -5,6 +5,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
@@ -180,6 +181,25 @@ Expected<MeshFormat> parseMeshFormat(std::string_view text) {
   return makeError("mesh format '{}' is not one of: none, glb, gltf, obj", text);
 }
 
+std::string_view toString(RayMode mode) {
+  switch (mode) {
+    case RayMode::kOctant:
+      return "octant";
+    case RayMode::kExact:
+      return "exact";
+    case RayMode::kVoxel:
+      return "voxel";
+  }
+  return "octant";
+}
+
+Expected<RayMode> parseRayMode(std::string_view text) {
+  for (const RayMode m : {RayMode::kOctant, RayMode::kExact, RayMode::kVoxel}) {
+    if (text == toString(m)) return m;
+  }
+  return makeError("ray mode '{}' is not one of: octant, exact, voxel", text);
+}
+
 Status MapConfig::validate() const {
   // Every number must be finite first: NaN fails every comparison only by luck of the rule's
   // spelling, and inf passes ">= 0" (flags such as --max-range nan reach here unparsed by YAML).
@@ -296,6 +316,8 @@ Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string
   }
   MapConfig c;
   if (root.IsNull()) return c;  // an empty file: all defaults
+  bool rays_given = false;
+  std::optional<bool> legacy_exact_rays;
   if (!root.IsMap()) {
     return makeError(
         "{}: the config must be a map of sections (input, map, perception, "
@@ -312,7 +334,19 @@ Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string
        {{"resolution_m", number(c.map.resolution_m)},
         {"max_range_m", number(c.map.max_range_m)},
         {"threads", integer(c.map.threads)},
-        {"exact_rays", boolean(c.map.exact_rays)},
+        {"rays",
+         [&](const YAML::Node& n) {
+           rays_given = true;
+           return choice(c.map.rays, &parseRayMode)(n);
+         }},
+        // Before `rays` existed: true = exact, false = the default.
+        {"exact_rays",
+         [&](const YAML::Node& n) -> Status {
+           bool exact = false;
+           if (Status s = readScalar(n, exact, "true or false"); !s) return s;
+           legacy_exact_rays = exact;
+           return {};
+         }},
         {"max_memory_mib", number(c.map.max_memory_mib)},
         {"extent_m", numberList(c.map.extent_m)}}},
       {"perception",
@@ -377,6 +411,13 @@ Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string
   } catch (const YAML::Exception& e) {
     return makeError("{}: {}", where(source_name, e.mark), e.msg);
   }
+  if (legacy_exact_rays) {
+    if (rays_given) {
+      return makeError("{}: map.exact_rays and map.rays are both given; keep map.rays",
+                       source_name);
+    }
+    c.map.rays = *legacy_exact_rays ? RayMode::kExact : RayMode::kOctant;
+  }
   if (Status s = c.validate(); !s) return makeError("{}: {}", source_name, s.error().message);
   return c;
 }
@@ -404,7 +445,7 @@ std::string mapConfigToYaml(const MapConfig& c) {
   out << YAML::Key << "resolution_m" << YAML::Value << c.map.resolution_m;
   out << YAML::Key << "max_range_m" << YAML::Value << c.map.max_range_m;
   out << YAML::Key << "threads" << YAML::Value << c.map.threads;
-  out << YAML::Key << "exact_rays" << YAML::Value << c.map.exact_rays;
+  out << YAML::Key << "rays" << YAML::Value << std::string(toString(c.map.rays));
   out << YAML::Key << "max_memory_mib" << YAML::Value << c.map.max_memory_mib;
   out << YAML::Key << "extent_m" << YAML::Value << YAML::Flow << c.map.extent_m;
   out << YAML::EndMap;

@@ -31,7 +31,10 @@ struct MapOptions {
 /// kPerEndpointOctant: per endpoint voxel, only the first point (in cloud order) in each of its
 /// 2x2x2 octants casts a ray. The kept rays are a subset of OctoMap's, so nothing is marked free
 /// that OctoMap would not mark; a dense RGB-D cloud casts ~10x fewer rays at 5 cm.
-enum class RaySubsampling : std::uint8_t { kNone, kPerEndpointOctant };
+/// kPerEndpointVoxel: OctoMap's insertPointCloud(..., discretize = true), voxel for voxel: one
+/// ray per distinct endpoint voxel, cast to that voxel's centre; the max-range test and the
+/// truncation use the centre too. Colors and labels still use every point whose voxel is a hit.
+enum class RaySubsampling : std::uint8_t { kNone, kPerEndpointOctant, kPerEndpointVoxel };
 
 /// Per-scan options of VoxelMap::integrateScan.
 struct IntegrationOptions {
@@ -85,7 +88,8 @@ struct MapStats {
   std::size_t occupied_voxels = 0;
   std::size_t free_voxels = 0;
   std::size_t attribute_voxels = 0;  ///< voxels with color / histogram
-  std::size_t memory_bytes = 0;      ///< heap and table memory of the map
+  std::size_t memory_bytes = 0;      ///< storage of the map (VoxelMap::memoryBytes)
+  std::size_t scratch_bytes = 0;     ///< per-scan buffers kept between scans (scratchBytes)
 };
 
 class ScanIntegrator;  // src/map: per-scan scratch space, reused between scans
@@ -101,12 +105,12 @@ class VoxelMap {
   [[nodiscard]] double resolution_m() const { return options_.resolution_m; }
   [[nodiscard]] const OccupancyLogOdds& model() const { return model_; }
 
-  /// Integrates one scan with OctoMap insertPointCloud semantics (discretize off): every ray
-  /// from `origin_W` to a point marks the voxels it crosses free, except the endpoint voxel; each
-  /// voxel is updated at most once per scan, endpoints win over free. Colors and categories
-  /// (when present in `cloud_W`, with their label_weights) are integrated into the endpoint voxels,
-  /// point by point.
-  /// Non-finite points are skipped and counted.
+  /// Integrates one scan with OctoMap insertPointCloud semantics (discretize off; RaySubsampling
+  /// gives the other ray modes): every ray from `origin_W` to a point marks the voxels it
+  /// crosses free, except the endpoint voxel; each voxel is updated at most once per scan,
+  /// endpoints win over free. Colors and categories (when present in `cloud_W`, with their
+  /// label_weights) are integrated into the endpoint voxels, point by point. Non-finite points are
+  /// skipped and counted.
   ScanStats integrateScan(const Eigen::Vector3f& origin_W, const PointCloud& cloud_W,
                           const IntegrationOptions& options = {});
 
@@ -168,7 +172,14 @@ class VoxelMap {
   /// Bounds of the occupied voxels; nullopt for a map without occupied voxels.
   [[nodiscard]] std::optional<MapBounds> occupiedBounds() const;
   [[nodiscard]] MapStats stats() const;
+  /// Heap bytes of the stored map: hash table (buckets, nodes), blocks, and every layer
+  /// (log-odds, attributes) at capacity, each allocation rounded as glibc's malloc does.
   [[nodiscard]] std::size_t memoryBytes() const;
+  /// Heap bytes of the per-scan buffers integrateScan keeps between scans (ray list, bit grids,
+  /// scratch masks); they scale with the largest scan, not with the map.
+  [[nodiscard]] std::size_t scratchBytes() const;
+  /// Frees those buffers (the next scan allocates them again).
+  void releaseScratch();
 
   /// Removes everything (the options stay).
   void clear();

@@ -12,6 +12,7 @@
 #include "sonomap/io/frame_source.hpp"
 #include "sonomap/io/rgbd_to_cloud.hpp"
 #include "sonomap/map/voxel_map.hpp"
+#include "sonomap/pipeline/map_config.hpp"
 
 namespace sonomap::pipeline {
 
@@ -45,9 +46,23 @@ using CloudLabeler = std::function<Status(const Frame& frame, PointCloud& cloud_
                                                    const io::CloudOptions& options,
                                                    const CloudLabeler& labeler = {});
 
+/// The library's ray subsampling for a config's ray mode.
+[[nodiscard]] constexpr map::RaySubsampling raySubsamplingOf(RayMode mode) {
+  switch (mode) {
+    case RayMode::kExact:
+      return map::RaySubsampling::kNone;
+    case RayMode::kVoxel:
+      return map::RaySubsampling::kPerEndpointVoxel;
+    case RayMode::kOctant:
+      break;
+  }
+  return map::RaySubsampling::kPerEndpointOctant;
+}
+
 /// Limits that stop a run with a clear error before it exhausts memory.
 struct MapGuard {
-  std::size_t max_memory_bytes = 0;  ///< map memory (VoxelMap::memoryBytes); 0: no limit
+  /// Map storage plus its per-scan buffers (memoryBytes + scratchBytes); 0: no limit.
+  std::size_t max_memory_bytes = 0;
   /// Sensor origins and points must lie in this world-frame box; empty: no limit.
   std::optional<Eigen::AlignedBox3d> extent_W;
 };

@@ -19,6 +19,10 @@ enum class LabelSource { kColor, kProjection };
 /// that grows with the network's confidence in it (1 + 15 x confidence).
 enum class LabelFusion { kCount, kConfidence };
 enum class MeshFormat { kNone, kGlb, kGltf, kObj };
+/// Free-space rays of a run (docs/mapping.md): kOctant, per endpoint voxel the first ray into
+/// each of its 8 octants (the default); kExact, every point's ray (OctoMap's result voxel for
+/// voxel); kVoxel, one ray per endpoint voxel to its centre (OctoMap's discretize mode, fastest).
+enum class RayMode { kOctant, kExact, kVoxel };
 
 struct MapConfig {
   struct Input {
@@ -30,10 +34,11 @@ struct MapConfig {
 
   struct Map {
     double resolution_m = 0.05;
-    double max_range_m = -1.0;    ///< rays longer than this only clear space; <= 0: off
-    int threads = 2;              ///< ray-casting threads
-    bool exact_rays = false;      ///< one free-space ray per point (OctoMap's result exactly)
-    double max_memory_mib = 0.0;  ///< stop with an error when the map grows beyond; 0: no limit
+    double max_range_m = -1.0;        ///< rays longer than this only clear space; <= 0: off
+    int threads = 2;                  ///< ray-casting threads
+    RayMode rays = RayMode::kOctant;  ///< which points cast free-space rays (`exact_rays: true`
+                                      ///< in older configs reads as `rays: exact`)
+    double max_memory_mib = 0.0;      ///< stop with an error when the map grows beyond; 0: no limit
     /// Points outside this world-frame box (min x y z, max x y z, metres) stop the run; empty:
     /// no limit.
     std::vector<double> extent_m;
@@ -118,5 +123,7 @@ struct MapConfig {
 [[nodiscard]] std::string_view toString(LabelFusion fusion);
 [[nodiscard]] Expected<LabelFusion> parseLabelFusion(std::string_view text);
 [[nodiscard]] Expected<MeshFormat> parseMeshFormat(std::string_view text);
+[[nodiscard]] std::string_view toString(RayMode mode);
+[[nodiscard]] Expected<RayMode> parseRayMode(std::string_view text);
 
 }  // namespace sonomap::pipeline

@@ -40,7 +40,7 @@ map:
   resolution_m: 0.02
   max_range_m: 3
   threads: 1
-  exact_rays: true
+  rays: voxel
   max_memory_mib: 512
   extent_m: [-5, -5, -1, 5, 5, 3]
 perception:
@@ -86,7 +86,7 @@ checkpoint:
   EXPECT_DOUBLE_EQ(c->map.resolution_m, 0.02);
   EXPECT_DOUBLE_EQ(c->map.max_range_m, 3.0);
   EXPECT_EQ(c->map.threads, 1);
-  EXPECT_TRUE(c->map.exact_rays);
+  EXPECT_EQ(c->map.rays, RayMode::kVoxel);
   EXPECT_DOUBLE_EQ(c->map.max_memory_mib, 512.0);
   EXPECT_EQ(c->map.extent_m, (std::vector<double>{-5, -5, -1, 5, 5, 3}));
   EXPECT_FALSE(c->perception.enabled);
@@ -173,6 +173,10 @@ TEST(MapConfig, WrongTypesNameKeyAndValue) {
   EXPECT_NE(e.find("map.threads: expected an integer, got '1.5'"), std::string::npos) << e;
   e = errorOf("map:\n  exact_rays: maybe\n");
   EXPECT_NE(e.find("map.exact_rays: expected true or false"), std::string::npos) << e;
+  e = errorOf("map:\n  rays: all\n");
+  EXPECT_NE(e.find("map.rays: ray mode 'all' is not one of: octant, exact, voxel"),
+            std::string::npos)
+      << e;
   e = errorOf("map:\n  resolution_m: [1, 2]\n");
   EXPECT_NE(e.find("expected a number, got a list"), std::string::npos) << e;
   e = errorOf("map:\n  resolution_m: .nan\n");
@@ -231,6 +235,18 @@ TEST(MapConfig, ExampleConfigInTheRepositoryParses) {
   ASSERT_TRUE(c) << c.error().message;
   // The example documents the defaults: it must not drift from them.
   EXPECT_EQ(mapConfigToYaml(*c), mapConfigToYaml(MapConfig{}));
+}
+
+// Configs written before `map.rays` said `exact_rays: true / false`.
+TEST(MapConfig, LegacyExactRaysKey) {
+  auto c = parse("map:\n  exact_rays: true\n");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->map.rays, RayMode::kExact);
+  c = parse("map:\n  exact_rays: false\n");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->map.rays, RayMode::kOctant);
+  const std::string e = errorOf("map:\n  rays: voxel\n  exact_rays: true\n");
+  EXPECT_NE(e.find("map.exact_rays and map.rays are both given"), std::string::npos) << e;
 }
 
 TEST(MapConfig, EveryNumberMustBeFinite) {
