@@ -12,9 +12,9 @@
 #include "file_reading.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const std::filesystem::path path = std::filesystem::temp_directory_path() /
-                                            ("sonomap_fuzz_label_" + std::to_string(::getpid()) +
-                                             ".png");
+  static const std::filesystem::path path =
+      std::filesystem::temp_directory_path() /
+      ("sonomap_fuzz_label_" + std::to_string(::getpid()) + ".png");
   {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));

@@ -22,11 +22,11 @@ Status PinholeIntrinsics::validate(const std::string& what) const {
   if (width_px <= 0 || height_px <= 0) {
     return makeError("{}: image size {}x{} is not positive", what, width_px, height_px);
   }
-  const bool finite = std::isfinite(fx_px) && std::isfinite(fy_px) && std::isfinite(cx_px) &&
-                      std::isfinite(cy_px);
+  const bool finite =
+      std::isfinite(fx_px) && std::isfinite(fy_px) && std::isfinite(cx_px) && std::isfinite(cy_px);
   if (!finite || fx_px <= 0.0 || fy_px <= 0.0) {
-    return makeError("{}: focal lengths must be finite and positive (fx={}, fy={}, cx={}, cy={})", what,
-                     fx_px, fy_px, cx_px, cy_px);
+    return makeError("{}: focal lengths must be finite and positive (fx={}, fy={}, cx={}, cy={})",
+                     what, fx_px, fy_px, cx_px, cy_px);
   }
   return {};
 }

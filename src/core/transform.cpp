@@ -20,8 +20,9 @@ Expected<Transform> rigidTransformFromMatrix(const Eigen::Matrix4d& matrix, cons
   const double orthonormality_error =
       (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (orthonormality_error > tolerance.orthonormality) {
-    return makeError("{}: pose is not a rigid transform (rotation is not orthonormal, |R^T R - I| = {:.3g})",
-                     what, orthonormality_error);
+    return makeError(
+        "{}: pose is not a rigid transform (rotation is not orthonormal, |R^T R - I| = {:.3g})",
+        what, orthonormality_error);
   }
   const double det = rotation.determinant();
   if (std::abs(det - 1.0) > tolerance.determinant) {
@@ -36,7 +37,8 @@ Expected<Transform> rigidTransformFromMatrix(const Eigen::Matrix4d& matrix, cons
   return T;
 }
 
-Expected<Transform> rigidTransformFromQuaternion(const Eigen::Vector3d& t, const Eigen::Quaterniond& q,
+Expected<Transform> rigidTransformFromQuaternion(const Eigen::Vector3d& t,
+                                                 const Eigen::Quaterniond& q,
                                                  const std::string& what) {
   if (!t.allFinite() || !q.coeffs().allFinite()) {
     return makeError("{}: pose has non-finite entries", what);

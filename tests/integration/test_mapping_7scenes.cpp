@@ -43,8 +43,7 @@ class Mapping7Scenes : public ::testing::Test {
     octree_2cm_ = nullptr;
   }
 
-  static map::VoxelMap integrate(const map::IntegrationOptions& options,
-                                 double resolution = 0.05) {
+  static map::VoxelMap integrate(const map::IntegrationOptions& options, double resolution = 0.05) {
     map::VoxelMap m(map::MapOptions{resolution, {}});
     for (const auto& s : *scans_) m.integrateScan(s.origin_W, s.cloud_W, options);
     return m;

@@ -25,13 +25,14 @@ std::filesystem::path projectDataDir();
 }  // namespace sonomap::test
 
 /// Binds `var` to ../shared/<relative>, or fails (CI) / skips (elsewhere) the current test.
-#define SONOMAP_REQUIRE_SHARED(var, relative)                                                  \
-  const auto var##_optional = ::sonomap::test::sharedPath(relative);                           \
-  if (!var##_optional) {                                                                        \
-    if (::sonomap::test::inCi()) {                                                              \
-      FAIL() << "../shared/" << (relative) << " is missing; CI must have ../shared beside the repo"; \
-    } else {                                                                                    \
+#define SONOMAP_REQUIRE_SHARED(var, relative)                                                    \
+  const auto var##_optional = ::sonomap::test::sharedPath(relative);                             \
+  if (!var##_optional) {                                                                         \
+    if (::sonomap::test::inCi()) {                                                               \
+      FAIL() << "../shared/" << (relative)                                                       \
+             << " is missing; CI must have ../shared beside the repo";                           \
+    } else {                                                                                     \
       GTEST_SKIP() << "../shared/" << (relative) << " not found (set SONOMAP_SHARED); skipping"; \
-    }                                                                                           \
-  }                                                                                             \
+    }                                                                                            \
+  }                                                                                              \
   const std::filesystem::path var = *var##_optional

@@ -14,15 +14,15 @@ namespace sonomap {
 /// One sensor observation: an RGB-D image pair (organized) or an unorganized point cloud,
 /// with the sensor pose T_W_S (sensor -> world) and the camera intrinsics.
 struct Frame {
-  std::size_t index = 0;        ///< position in the source sequence (file number for 7-Scenes)
-  double timestamp_s = 0.0;     ///< sensor time; the index / 30 Hz where the dataset has none
-  Image<Rgb8> color;            ///< may be empty for cloud-only frames
-  Image<float> depth_m;         ///< metres along the optical axis; 0 = invalid; registered to color
-  PointCloud cloud_S;           ///< for cloud sources (sensor frame); empty for RGB-D frames
+  std::size_t index = 0;     ///< position in the source sequence (file number for 7-Scenes)
+  double timestamp_s = 0.0;  ///< sensor time; the index / 30 Hz where the dataset has none
+  Image<Rgb8> color;         ///< may be empty for cloud-only frames
+  Image<float> depth_m;      ///< metres along the optical axis; 0 = invalid; registered to color
+  PointCloud cloud_S;        ///< for cloud sources (sensor frame); empty for RGB-D frames
   Image<std::uint8_t> categories;  ///< optional per-pixel Category ids (ground truth); 255 unknown
   Transform T_W_S = Transform::Identity();
   PinholeIntrinsics intrinsics;
-  std::string source;           ///< the file(s) it came from, for error messages
+  std::string source;  ///< the file(s) it came from, for error messages
 };
 
 }  // namespace sonomap

@@ -18,8 +18,8 @@ struct PinholeIntrinsics {
 
   /// Back-projects pixel (u, v) at depth z_m into the sensor frame.
   [[nodiscard]] Eigen::Vector3f backProject(float u, float v, float z_m) const {
-    return {static_cast<float>((u - cx_px) / fx_px * z_m), static_cast<float>((v - cy_px) / fy_px * z_m),
-            z_m};
+    return {static_cast<float>((u - cx_px) / fx_px * z_m),
+            static_cast<float>((v - cy_px) / fy_px * z_m), z_m};
   }
   /// Projects a sensor-frame point (z > 0) to continuous pixel coordinates.
   [[nodiscard]] Eigen::Vector2d project(const Eigen::Vector3d& p_S) const {

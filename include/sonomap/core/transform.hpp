@@ -21,13 +21,13 @@ struct RigidityTolerance {
 /// Validates `matrix` as a rigid transform (finite, orthonormal rotation with det +1, bottom row
 /// [0 0 0 1]) and re-orthonormalizes the rotation. `what` names the source in the error.
 [[nodiscard]] Expected<Transform> rigidTransformFromMatrix(const Eigen::Matrix4d& matrix,
-                                                          const std::string& what,
-                                                          const RigidityTolerance& tolerance = {});
+                                                           const std::string& what,
+                                                           const RigidityTolerance& tolerance = {});
 
 /// Builds a transform from a unit quaternion (qx qy qz qw, as in TUM files) and a translation;
 /// rejects non-finite values and quaternions whose norm is far from 1.
 [[nodiscard]] Expected<Transform> rigidTransformFromQuaternion(const Eigen::Vector3d& t,
-                                                              const Eigen::Quaterniond& q,
-                                                              const std::string& what);
+                                                               const Eigen::Quaterniond& q,
+                                                               const std::string& what);
 
 }  // namespace sonomap

@@ -8,12 +8,14 @@ namespace {
 
 TEST(Transform, AcceptsRigidMatrixAndSnapsRotation) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  m.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   m(0, 0) += 1e-5;  // a file's rounding
   m.topRightCorner<3, 1>() = Eigen::Vector3d(1, -2, 3);
   auto T = rigidTransformFromMatrix(m, "pose.txt");
   ASSERT_TRUE(T.ok());
-  EXPECT_NEAR((T->linear().transpose() * T->linear() - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((T->linear().transpose() * T->linear() - Eigen::Matrix3d::Identity()).norm(), 0.0,
+              1e-12);
   EXPECT_EQ(T->translation(), Eigen::Vector3d(1, -2, 3));
 }
 

@@ -62,7 +62,10 @@ TEST(BadPose, ByteOrderMarkIsNotData) {
   auto bom = detail::parseMatrixText("\xEF\xBB\xBF" + text, "pose.txt", 4, 4);
   ASSERT_TRUE(plain.ok() && bom.ok()) << (bom.ok() ? "" : bom.error().message);
   EXPECT_EQ(*plain, *bom);
-  auto list = detail::parseTumImageList("\xEF\xBB\xBF" "1.0 depth/1.png\n", "depth.txt");
+  auto list = detail::parseTumImageList(
+      "\xEF\xBB\xBF"
+      "1.0 depth/1.png\n",
+      "depth.txt");
   ASSERT_TRUE(list.ok()) << list.error().message;
   EXPECT_EQ(list->size(), 1u);
 }

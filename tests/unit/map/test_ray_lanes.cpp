@@ -33,8 +33,7 @@ void expectLikeOctomap(const PointCloud& cloud, const Eigen::Vector3f& origin, d
   io.max_range_m = max_range;
   io.threads = threads;
   ours.integrateScan(origin, cloud, io);
-  theirs->insertPointCloud(test::toOctomap(cloud), {origin.x(), origin.y(), origin.z()},
-                           max_range);
+  theirs->insertPointCloud(test::toOctomap(cloud), {origin.x(), origin.y(), origin.z()}, max_range);
   EXPECT_EQ(mismatches(ours, *theirs), 0u)
       << cloud.size() << " points, resolution " << resolution << ", threads " << threads;
 }
@@ -80,12 +79,13 @@ TEST(RayLanes, DenseCloudAtTwoCentimetres) {
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   PointCloud cloud;
   for (int i = 0; i < 3001; ++i) {
-    const float r = 0.3f + 1.5f * (0.5f + 0.5f * u(rng));  // lengths from 0.3 to 1.8 m
+    const float r = 0.3f + 1.5f * (0.5f + 0.5f * u(rng));   // lengths from 0.3 to 1.8 m
     Eigen::Vector3f d(1.0f, 0.6f * u(rng), 0.5f * u(rng));  // a camera-like cone
     d.normalize();
     cloud.points.push_back(r * d);
   }
-  for (int threads : {1, 2}) expectLikeOctomap(cloud, {0.003f, -0.004f, 0.001f}, 0.02, 1.2, threads);
+  for (int threads : {1, 2})
+    expectLikeOctomap(cloud, {0.003f, -0.004f, 0.001f}, 0.02, 1.2, threads);
 }
 
 // Octant subsampling picks its rays in one sequential sweep, and the free bits of all threads

@@ -258,10 +258,10 @@ TEST(GeometricPrior, WallsVerticalFloorsHorizontal) {
   }
   depth(5, 5) = 0.0f;
   const Image<Eigen::Vector3f> normals = depthNormals(depth, K);
-  EXPECT_NEAR(normals(80, 30).z(), -1.0f, 1e-3f);  // the wall faces the camera
+  EXPECT_NEAR(normals(80, 30).z(), -1.0f, 1e-3f);   // the wall faces the camera
   EXPECT_NEAR(normals(80, 105).y(), -1.0f, 1e-3f);  // the floor faces up (-y)
-  EXPECT_TRUE(normals(5, 5).isZero());             // no depth, no normal
-  EXPECT_TRUE(normals(0, 10).isZero());            // the border has no neighbours
+  EXPECT_TRUE(normals(5, 5).isZero());              // no depth, no normal
+  EXPECT_TRUE(normals(0, 10).isZero());             // the border has no neighbours
 
   CategorySegmentation seg;
   seg.width_px = w;
@@ -275,10 +275,10 @@ TEST(GeometricPrior, WallsVerticalFloorsHorizontal) {
   }
   updateLabelsFromProbabilities(seg);
   const int changed = applyGeometricPrior(seg, depth, K, -Eigen::Vector3f::UnitY());
-  EXPECT_GT(changed, w * h / 2);  // every pixel with a normal
-  EXPECT_EQ(seg.labels(80, 30), 0);  // wall
+  EXPECT_GT(changed, w * h / 2);      // every pixel with a normal
+  EXPECT_EQ(seg.labels(80, 30), 0);   // wall
   EXPECT_EQ(seg.labels(80, 105), 1);  // floor
-  EXPECT_EQ(seg.labels(5, 5), 2);    // no depth: the network's label
+  EXPECT_EQ(seg.labels(5, 5), 2);     // no depth: the network's label
   float sum = 0.0f;
   for (int k = 0; k < kNumCategoryPlanes; ++k) sum += seg.probability(k, 80, 30);
   EXPECT_NEAR(sum, 1.0f, 1e-5f);
