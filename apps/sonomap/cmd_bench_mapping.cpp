@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <thread>
@@ -134,6 +135,9 @@ void runBenchMapping(const BenchMappingArgs& args) {
       fail(makeError("--rays-per-voxel {}: expected 0 (exact), 1 (voxel) or 8 (octant)", r));
     }
   }
+  if (!std::isfinite(args.max_range_m))
+    fail(makeError("--max-range {}: must be finite (<= 0: off), as map.max_range_m",
+                   args.max_range_m));
   const FrameRange requested = orFail(parseFrameRange(args.frames));
   auto source = orFail(io::openDataset(args.dataset));
   const FrameRange range = orFail(pipeline::clipRange(requested, source->size()));

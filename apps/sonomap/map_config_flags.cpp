@@ -79,6 +79,7 @@ void addMapConfigOptions(CLI::App* cmd, ConfigFlags& a) {
   {
     const std::string help = "Same as --rays exact";
     CLI::Option* exact = cmd->add_flag("--exact-rays", help);
+    exact->excludes(cmd->get_option("--rays"));  // both given: which wins would be a guess
     a.overrides.push_back([exact](MapConfig& c) {
       if (exact->count() > 0) c.map.rays = pipeline::RayMode::kExact;
     });

@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <system_error>
 
@@ -45,14 +47,24 @@ Expected<fs::path> followLinks(const fs::path& path) {
   return makeError("{}: too many levels of symbolic links", path.string());
 }
 
+/// The stream failed (whatever the writer said): the system's reason, e.g. "No space left on
+/// device", read from errno right after the failing write.
+Error streamFailure(const fs::path& path) {
+  const int error = errno;
+  if (error != 0) return makeError("{}: write failed: {}", path.string(), std::strerror(error));
+  return makeError("{}: write failed (disk full?)", path.string());
+}
+
 /// A character device or FIFO is written as it is: no temporary file, no rename.
 Status writeThrough(const fs::path& path, const fs::path& target,
                     const std::function<Status(std::ostream&)>& writer) {
   std::ofstream out(target, std::ios::binary | std::ios::out);
-  if (!out) return makeError("{}: cannot open for writing", path.string());
+  if (!out)
+    return makeError("{}: cannot open for writing: {}", path.string(), std::strerror(errno));
+  errno = 0;
   Status status = writer(out);
   out.flush();
-  if (status.ok() && !out) status = makeError("{}: write failed", path.string());
+  if (!out) status = streamFailure(path);
   return status;
 }
 
@@ -71,9 +83,10 @@ Status writeReplacing(const fs::path& path, const fs::path& target,
       return makeError("{}: cannot open temporary file {} for writing", path.string(),
                        tmp.string());
     }
+    errno = 0;
     status = writer(out);
     out.flush();
-    if (status.ok() && !out) status = makeError("{}: write failed (disk full?)", path.string());
+    if (!out) status = streamFailure(path);
   }
   if (status.ok() && !syncFile(tmp)) {
     status = makeError("{}: fsync of the temporary file failed", path.string());

@@ -207,6 +207,10 @@ if mknod nul c 1 3 2>/dev/null; then
 else
   echo "skip null device check: mknod needs root"
 fi
+# A full disk (/dev/full: every write fails with ENOSPC) is said so, with the system's reason.
+if [ -c /dev/full ]; then
+  expect_error "--report on a full disk" "sonomap: error: /dev/full: write failed: No space left on device" acoustics good.smap --unknown-material concrete --report /dev/full
+fi
 mkfifo report.fifo
 timeout 20 cat report.fifo >from_fifo.json &
 reader=$!
@@ -356,6 +360,9 @@ fi
 seven s 1500
 expect_error "--max-range nan" "sonomap: error: map.max_range_m (--max-range) = nan: must be finite (<= 0: off)" map s -o out --no-labels --max-range nan
 expect_error "--max-memory inf" "sonomap: error: map.max_memory_mib (--max-memory) = inf: must be finite and >= 0 (0: no limit)" map s -o out --no-labels --max-memory inf
+expect_error "bench mapping --rays-per-voxel -5" "sonomap: error: --rays-per-voxel -5: expected 0 (exact), 1 (voxel) or 8 (octant)" bench mapping s --rays-per-voxel -5
+expect_error "bench mapping --max-range nan" "sonomap: error: --max-range nan: must be finite (<= 0: off), as map.max_range_m" bench mapping s --max-range nan
+expect_error "--rays with --exact-rays" "--rays excludes --exact-rays" map s -o out --no-labels --rays voxel --exact-rays
 expect_error "--resume with --fresh" "sonomap: error: --resume and --fresh exclude each other (--resume continues the interrupted run, --fresh starts over)" map s -o out --no-labels --resume --fresh
 expect_error "render --hide-above nan" "sonomap: error: --hide-above nan: must be a finite height (m)" render good.smap -o rr --hide-above nan
 expect_error "render --prefix ../.." "sonomap: error: --prefix '../..': must be a plain file-name prefix (no '/' or '..')" render good.smap -o rr --prefix ../..
