@@ -55,6 +55,10 @@ void expectWithinTenPercent(std::size_t counted, std::size_t allocated, const ch
 }
 
 TEST(MapMemory, MemoryBytesMatchesTheAllocator) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // The sanitizers replace malloc: mallinfo2() no longer sees the map's allocations.
+  GTEST_SKIP() << "mallinfo2 does not count allocations under a sanitizer's allocator";
+#endif
   for (const double resolution : {0.05, 0.02}) {
     std::mt19937 rng(1);
     std::vector<PointCloud> scans;
