@@ -190,6 +190,12 @@ class ViewServerTest(unittest.TestCase):
         # answering once they close (it used to loop at 100 % CPU, answering nothing).
         import resource
 
+        # Under AddressSanitizer the runtime takes descriptors and address space of its own, so a
+        # 40-descriptor limit measures ASan, not the server; the normal build runs this test.
+        linked = subprocess.run(["ldd", SONOMAP], capture_output=True, text=True).stdout
+        if "libasan" in linked or "libtsan" in linked:
+            self.skipTest("descriptor limits are not meaningful under a sanitizer runtime")
+
         def limit():
             resource.setrlimit(resource.RLIMIT_NOFILE, (40, 40))
 
