@@ -142,7 +142,8 @@ check "... and the first run finishes" test -s "$tmp/busy/map.smap"
 # A frame figure for a frame that is not mapped is named, not skipped silently (needs a model).
 "$bin" map synthetic:office:3 --stride 4 --max-depth 10 --no-renders --render-frames 1,9999 \
   -o "$tmp/rf" >/dev/null 2>"$tmp/rf.err"
-if grep -q "labels from" "$tmp/rf.err"; then
+# Frame figures need a segmentation model: CI has ../shared/models; a fresh clone may have none.
+if [ -s "$tmp/rf/frames/frame_000001.png" ] || [ "${CI:-}" = true ]; then
   check "--render-frames 9999: a warning names the frame" \
     grep -q "render_frames 9999: no frame with that number was mapped" "$tmp/rf.err"
   check "... and frame 1 is rendered" test -s "$tmp/rf/frames/frame_000001.png"
