@@ -32,6 +32,19 @@ inline std::map<map::VoxelKey, float> sonomapVoxels(const map::VoxelMap& m) {
   return voxels;
 }
 
+/// Voxels whose log-odds differ between the map and the OcTree (exact float comparison), plus
+/// the difference in the number of observed voxels: 0 when the two maps are the same.
+inline std::size_t logOddsMismatches(const map::VoxelMap& ours, const octomap::OcTree& theirs) {
+  const auto a = sonomapVoxels(ours);
+  const auto b = octomapVoxels(theirs);
+  std::size_t differ = a.size() > b.size() ? a.size() - b.size() : b.size() - a.size();
+  for (const auto& [key, value] : b) {
+    const auto it = a.find(key);
+    if (it == a.end() || it->second != value) ++differ;
+  }
+  return differ;
+}
+
 struct OccupancyAgreement {
   std::size_t ours_occupied = 0;
   std::size_t theirs_occupied = 0;

@@ -13,17 +13,6 @@
 namespace sonomap::map {
 namespace {
 
-std::size_t mismatches(const VoxelMap& ours, const octomap::OcTree& theirs) {
-  const auto a = test::sonomapVoxels(ours);
-  const auto b = test::octomapVoxels(theirs);
-  std::size_t differ = a.size() > b.size() ? a.size() - b.size() : b.size() - a.size();
-  for (const auto& [key, value] : b) {
-    const auto it = a.find(key);
-    if (it == a.end() || it->second != value) ++differ;
-  }
-  return differ;
-}
-
 void expectLikeOctomap(const PointCloud& cloud, const Eigen::Vector3f& origin, double resolution,
                        double max_range, int threads) {
   MapOptions options{resolution, {}};
@@ -34,7 +23,7 @@ void expectLikeOctomap(const PointCloud& cloud, const Eigen::Vector3f& origin, d
   io.threads = threads;
   ours.integrateScan(origin, cloud, io);
   theirs->insertPointCloud(test::toOctomap(cloud), {origin.x(), origin.y(), origin.z()}, max_range);
-  EXPECT_EQ(mismatches(ours, *theirs), 0u)
+  EXPECT_EQ(test::logOddsMismatches(ours, *theirs), 0u)
       << cloud.size() << " points, resolution " << resolution << ", threads " << threads;
 }
 

@@ -199,12 +199,7 @@ TEST_P(OctomapEquivalence, VoxelForVoxel) {
     const auto a = test::sonomapVoxels(ours);
     const auto b = test::octomapVoxels(*theirs);
     ASSERT_EQ(a.size(), b.size()) << "scan " << scan;
-    std::size_t mismatches = 0;
-    for (const auto& [key, value] : b) {
-      const auto it = a.find(key);
-      if (it == a.end() || it->second != value) ++mismatches;
-    }
-    EXPECT_EQ(mismatches, 0u) << "scan " << scan;
+    EXPECT_EQ(test::logOddsMismatches(ours, *theirs), 0u) << "scan " << scan;
   }
   const auto agreement = test::compareOccupied(ours, *theirs);
   EXPECT_GT(agreement.theirs_occupied, 1000u);
