@@ -21,9 +21,8 @@ map:
 
 perception:
   enabled: true        # false: geometry and color only
-  model: ""            # name (sonomap models list) or .onnx/.json path; "": for 4:3 images
-                       # mosaic_r3_384x512_scores if installed, else mosaic_r3_scores
-  cnn_threads: 1       # OpenCV DNN threads
+  model: ""            # name (sonomap models list) or .onnx/.json path; "": mosaic_r3_s4_scores
+  cnn_threads: 2       # OpenCV DNN threads
   label_source: color  # color: the sensor's registered color image (RGB-D frames);
                        # projection: the image rebuilt from the cloud (paper eq. 1); clouds
                        # without an image always use projection (docs/perception.md)

@@ -28,7 +28,7 @@ struct BenchPipelineArgs {
   int image_height_px = 240;
   double sensor_rate_hz = 30.0;
   int keyframe_interval = 5;
-  int cnn_threads = 1;
+  int cnn_threads = pipeline::MapConfig::Perception{}.cnn_threads;
   bool skip_offline = false;
   std::string config_path;  ///< perception section of a `sonomap map` YAML config (a baseline)
   // Set by the parser: whether the flag was given (it then wins over the config file).
@@ -194,8 +194,7 @@ void registerPipelineBench(CLI::App& bench) {
   cmd->add_option("--resolution", args->resolution_m, "Voxel size (m)")->capture_default_str();
   cmd->add_option("--threads", args->threads, "Ray-casting threads")->capture_default_str();
   cmd->add_option("--model", args->model,
-                  "Segmentation model (default: as `sonomap map`, mosaic_r3_384x512_scores for "
-                  "4:3 images if installed, else mosaic_r3_scores)");
+                  "Segmentation model (default: as `sonomap map`, mosaic_r3_s4_scores)");
   args->image_width_opt =
       cmd->add_option("--image-width", args->image_width_px, "Segmentation image width")
           ->capture_default_str();

@@ -87,8 +87,8 @@ void addMapConfigOptions(CLI::App* cmd, ConfigFlags& a) {
   option(cmd, a, "--max-memory", "Stop with an error when the map exceeds this (MiB; 0: off)",
          &MapConfig::map, &MapConfig::Map::max_memory_mib);
   option(cmd, a, "--model",
-         "Segmentation model name or file (default: mosaic_r3_384x512_scores for 4:3 images if "
-         "installed, else mosaic_r3_scores; see `sonomap models list`)",
+         "Segmentation model name or file (default: mosaic_r3_s4_scores; see `sonomap models "
+         "list`)",
          &MapConfig::perception, &MapConfig::Perception::model);
   flag(cmd, a, "--no-labels", "Map geometry and color only (no segmentation)",
        &MapConfig::Perception::enabled, &MapConfig::perception, false);

@@ -38,19 +38,6 @@ Expected<std::shared_ptr<PerceptionLabeling>> PerceptionLabeling::create(
   if (!config.enabled) return std::shared_ptr<PerceptionLabeling>();
   const std::string name = config.model.empty() ? perception::kDefaultModelName : config.model;
   auto info = perception::resolveModel(name, {userModelsDir()});
-  const bool four_by_three = config.image_width_px * 3 == config.image_height_px * 4;
-  if (config.model.empty() && four_by_three) {
-    auto matched = perception::resolveModel(perception::kFourByThreeModelName, {userModelsDir()});
-    if (matched) {
-      info = std::move(matched);
-    } else if (info) {
-      std::fprintf(stderr,
-                   "%s: note: %s (the default for 4:3 images) is not installed; using %s, at about "
-                   "half the speed (scripts/setup makes it: scripts/fetch-models --from "
-                   "../shared/models --model mosaic_r3 --input-size 384x512)\n",
-                   command.c_str(), perception::kFourByThreeModelName, name.c_str());
-    }
-  }
   if (!info && config.model.empty()) {
     std::fprintf(stderr,
                  "%s: warning: default model not available (%s); mapping geometry and color only "

@@ -25,9 +25,9 @@ namespace sonomap::app {
 /// of its stage times. Thread-safe: one frame at a time goes through the network.
 class PerceptionLabeling {
  public:
-  /// The model named in `config`, or the default one: for 4:3 images kFourByThreeModelName when
-  /// installed, else kDefaultModelName (with a note). nullptr with a warning on stderr when labels
-  /// are off or no default model is installed; a named model that cannot be loaded is an error.
+  /// The model named in `config`, or kDefaultModelName. nullptr with a warning on stderr when
+  /// labels are off or the default model is not installed; a named model that cannot be loaded
+  /// is an error.
   static Expected<std::shared_ptr<PerceptionLabeling>> create(
       const pipeline::MapConfig::Perception& config, const std::string& command);
 

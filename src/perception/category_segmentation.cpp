@@ -106,9 +106,47 @@ Expected<CategorySegmentation> categoriesAtNetworkResolution(const ClassOutput& 
   return s;
 }
 
+namespace {
+/// Bilinear sampling of strided planes: destination pixel (u, v) is input pixel
+/// x = (u + 0.5) content_w / width - 0.5 (centers aligned, as cv::resize), which a stride-s
+/// output holds at x / s; beyond the last output pixel the edge value repeats, as in TFLite.
+void resizeStrided(const CategorySegmentation& network, int content_width_px,
+                   int content_height_px, int stride, CategorySegmentation& s) {
+  const int w = s.width_px;
+  const int h = s.height_px;
+  cv::Mat map_x(h, w, CV_32F);
+  cv::Mat map_y(h, w, CV_32F);
+  const double sx = static_cast<double>(content_width_px) / w;
+  const double sy = static_cast<double>(content_height_px) / h;
+  for (int v = 0; v < h; ++v) {
+    const auto y = static_cast<float>(std::max(0.0, ((v + 0.5) * sy - 0.5) / stride));
+    auto* mx = map_x.ptr<float>(v);
+    auto* my = map_y.ptr<float>(v);
+    for (int u = 0; u < w; ++u) {
+      mx[u] = static_cast<float>(std::max(0.0, ((u + 0.5) * sx - 0.5) / stride));
+      my[u] = y;
+    }
+  }
+  const std::size_t src_plane = static_cast<std::size_t>(network.width_px) * network.height_px;
+  const std::size_t dst_plane = static_cast<std::size_t>(w) * h;
+  for (int k = 0; k < kNumCategoryPlanes; ++k) {
+    const cv::Mat src(network.height_px, network.width_px, CV_32F,
+                      const_cast<float*>(network.probabilities.data() + src_plane * k));
+    cv::Mat dst(h, w, CV_32F, s.probabilities.data() + dst_plane * k);
+    cv::remap(src, dst, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  }
+}
+}  // namespace
+
 CategorySegmentation resizeToImage(const CategorySegmentation& network, int content_width_px,
-                                   int content_height_px, int width_px, int height_px) {
+                                   int content_height_px, int width_px, int height_px,
+                                   int stride) {
   CategorySegmentation s = emptySegmentation(width_px, height_px);
+  if (stride > 1) {
+    resizeStrided(network, content_width_px, content_height_px, stride, s);
+    updateLabelsFromProbabilities(s);
+    return s;
+  }
   const std::size_t src_plane = static_cast<std::size_t>(network.width_px) * network.height_px;
   const std::size_t dst_plane = static_cast<std::size_t>(width_px) * height_px;
   const cv::Rect content(0, 0, std::min(content_width_px, network.width_px),
@@ -141,7 +179,7 @@ Expected<CategorySegmentation> categoriesFromOutput(const ClassOutput& output,
   auto network = categoriesAtNetworkResolution(output, mapping, softmax_temperature, options);
   if (!network) return network.error();
   return resizeToImage(*network, output.content_width_px, output.content_height_px, width_px,
-                       height_px);
+                       height_px, output.stride);
 }
 
 Expected<CategorySegmentation> segmentCategories(Segmenter& segmenter, const Image<Rgb8>& image,

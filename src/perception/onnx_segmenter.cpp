@@ -24,8 +24,12 @@ std::string shapeText(const cv::Mat& m) {
 
 class OnnxSegmenter final : public Segmenter {
  public:
-  OnnxSegmenter(ModelInfo info, cv::dnn::Net net, OnnxSegmenterOptions options)
-      : info_(std::move(info)), net_(std::move(net)), options_(options) {}
+  OnnxSegmenter(ModelInfo info, cv::dnn::Net net, std::string output_layer,
+                OnnxSegmenterOptions options)
+      : info_(std::move(info)),
+        net_(std::move(net)),
+        output_layer_(std::move(output_layer)),
+        options_(options) {}
 
   const ModelManifest& manifest() const override { return info_.manifest; }
 
@@ -73,7 +77,7 @@ class OnnxSegmenter final : public Segmenter {
     try {
       cv::setNumThreads(std::max(1, options_.num_threads));
       net_.setInput(blob, m.input_name);
-      out = m.output_name.empty() ? net_.forward() : net_.forward(m.output_name);
+      out = output_layer_.empty() ? net_.forward() : net_.forward(output_layer_);
     } catch (const cv::Exception& e) {
       return makeError(
           "{}: inference failed for input \"{}\" {} ({}); check the manifest's input name, size "
@@ -115,14 +119,16 @@ class OnnxSegmenter final : public Segmenter {
     }
     // A fully convolutional net fed another size answers at that size; a fixed-size graph does
     // not, and its output then disagrees with the manifest.
-    if (out_w != m.input_width_px || out_h != m.input_height_px) {
+    const int stride = m.output_stride;
+    if (out_w * stride != m.input_width_px || out_h * stride != m.input_height_px) {
       return makeError(
-          "{}: output is {}x{} but the manifest's input is {}x{}; the manifest's input "
-          "size does not match the model",
-          what(), out_w, out_h, m.input_width_px, m.input_height_px);
+          "{}: output is {}x{} but the manifest's input is {}x{} with output stride {}; the "
+          "manifest's input size or stride does not match the model",
+          what(), out_w, out_h, m.input_width_px, m.input_height_px, stride);
     }
     result.width_px = out_w;
     result.height_px = out_h;
+    result.stride = stride;
     result.content_width_px = content_w_in;
     result.content_height_px = content_h_in;
     result.labels = Image<std::uint16_t>(out_w, out_h);
@@ -158,8 +164,20 @@ class OnnxSegmenter final : public Segmenter {
 
   ModelInfo info_;
   cv::dnn::Net net_;
+  std::string output_layer_;  ///< empty: the graph's output
   OnnxSegmenterOptions options_;
 };
+
+/// The OpenCV layer computing the ONNX tensor `name`: OpenCV 4.6 names a layer after its node's
+/// first output, prefixed "onnx_node_output_0!" unless that output is a graph output. Forwarding
+/// to an inner tensor runs only the layers it depends on (e.g. skips a final upsampling).
+std::string outputLayerOf(const cv::dnn::Net& net, const std::string& name) {
+  if (name.empty()) return name;
+  for (const std::string& candidate : {name, "onnx_node_output_0!" + name}) {
+    if (net.getLayerId(candidate) >= 0) return candidate;
+  }
+  return {};
+}
 
 }  // namespace
 
@@ -191,7 +209,14 @@ Expected<std::unique_ptr<Segmenter>> createOnnxSegmenter(const ModelInfo& info,
   if (net.empty()) return makeError("{}: the model has no layers", path.string());
   net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
   net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
-  auto segmenter = std::make_unique<OnnxSegmenter>(info, std::move(net), options);
+  const std::string& output_name = info.manifest.output_name;
+  std::string output_layer = outputLayerOf(net, output_name);
+  if (!output_name.empty() && output_layer.empty()) {
+    return makeError("{}: the manifest {} names output \"{}\", which is no tensor of the model",
+                     path.string(), info.manifest.manifest_path.string(), output_name);
+  }
+  auto segmenter =
+      std::make_unique<OnnxSegmenter>(info, std::move(net), std::move(output_layer), options);
   if (options.validate_on_load) {
     const Image<Rgb8> grey(info.manifest.input_width_px, info.manifest.input_height_px,
                            Rgb8{128, 128, 128});

@@ -108,10 +108,10 @@ class ModelsCliTest(unittest.TestCase):
 
 
 class DefaultMapModelTest(unittest.TestCase):
-    """`sonomap map` labels its 4:3 rebuilt images (320x240 by default, offline and real-time) with
-    mosaic_r3_384x512_scores when it is installed (the user folder here), says so and falls back
-    to mosaic_r3_scores when it is not; other image shapes and --model get what they ask for.
-    Uses the repo's data/ and ../shared/models."""
+    """`sonomap map` labels with mosaic_r3_s4_scores (the 512x512 MOSAIC file, scores before its
+    final upsampling) offline and real-time, whatever the image shape, and without a note; the
+    384x512 network is used only when asked for, even when installed; --model gets what it asks
+    for. Uses the repo's data/ and ../shared/models."""
 
     @classmethod
     def setUpClass(cls):
@@ -132,25 +132,34 @@ class DefaultMapModelTest(unittest.TestCase):
         self.assertEqual(len(lines), 1, r.stderr)
         return lines[0], r.stderr
 
-    def test_default_fallback_and_overrides(self):
+    def test_default_and_overrides(self):
         realtime = ("--realtime", "--rate", "0")
-        for mode in ((), realtime):
-            line, err = self.labels_line(*mode)
-            self.assertIn("labels from mosaic_r3_scores on 320x240", line)
-            self.assertIn("note: mosaic_r3_384x512_scores (the default for 4:3 images) is not "
-                          "installed", err)
         r = support.fetch("--from", self.shared, "--model", "mosaic_r3", "--input-size", "384x512",
                           env=self.env)
         self.assertEqual(r.returncode, 0, r.stderr)
         for mode in ((), realtime):
             line, err = self.labels_line(*mode)
-            self.assertIn("labels from mosaic_r3_384x512_scores on 320x240", line)
+            self.assertIn("labels from mosaic_r3_s4_scores on 320x240", line)
             self.assertNotIn("note:", err)
         line, err = self.labels_line("--image-width", "320", "--image-height", "320")
-        self.assertIn("labels from mosaic_r3_scores on 320x320", line)
-        self.assertNotIn("note:", err)
+        self.assertIn("labels from mosaic_r3_s4_scores on 320x320", line)
+        line, _ = self.labels_line(*realtime, "--model", "mosaic_r3_384x512_scores")
+        self.assertIn("labels from mosaic_r3_384x512_scores on 320x240", line)
         line, _ = self.labels_line(*realtime, "--model", "mosaic_r3_labels")
         self.assertIn("labels from mosaic_r3_labels on", line)
+
+    def test_strided_default_runs_on_a_converted_file_too(self):
+        """The stride-4 manifest names tensor t243 of mosaic_r3_scores.onnx; the converter's own
+        file (the user folder of `sonomap models fetch`) has it too."""
+        r = support.fetch("--from", self.shared, "--model", "mosaic_r3", env=self.env)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        r = support.run([self.sonomap_bin, "models", "list"], env=self.env)
+        row = [line for line in r.stdout.splitlines() if line.startswith("mosaic_r3_s4_scores ")]
+        self.assertEqual(len(row), 1, r.stdout)
+        self.assertIn("user folder", row[0])
+        line, _ = self.labels_line()
+        self.assertIn("labels from mosaic_r3_s4_scores on 320x240", line)
+
 
 if __name__ == "__main__":
     unittest.main()

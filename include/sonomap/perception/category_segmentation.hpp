@@ -47,10 +47,12 @@ struct CategorySegmentation {
 
 /// Maps the content rectangle of a network-resolution segmentation onto a width x height image:
 /// probabilities bilinearly (pixel centers aligned), then labels = argmax, so boundaries fall
-/// between network pixels instead of snapping to them.
+/// between network pixels instead of snapping to them. The content is in network input pixels;
+/// with `stride` > 1 the segmentation holds every stride-th input pixel (ClassOutput::stride) and
+/// is sampled where the network's own final upsampling would have (input x at output x / stride).
 [[nodiscard]] CategorySegmentation resizeToImage(const CategorySegmentation& network,
                                                  int content_width_px, int content_height_px,
-                                                 int width_px, int height_px);
+                                                 int width_px, int height_px, int stride = 1);
 
 /// Nearest-neighbour resize of a label map with pixel centers aligned (source pixel
 /// floor((x + 0.5) * src_w / dst_w)), which never shifts a region: reads the top-left

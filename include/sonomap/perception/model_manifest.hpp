@@ -44,6 +44,9 @@ struct ModelManifest {
   int num_classes = 0;
   std::string label_set;                ///< label mapping data/labels/<label_set>_to_acoustic.csv
   float softmax_temperature = 1.0f;     ///< scores are divided by this before the softmax
+  /// Scores at 1/stride of the input resolution (a graph without its final upsampling): output
+  /// pixel (x, y) is input pixel (stride x, stride y), as TFLite's "asymmetric" resize samples.
+  int output_stride = 1;
   std::filesystem::path manifest_path;  ///< where it was read from (for error messages)
 };
 
@@ -77,12 +80,9 @@ struct ModelInfo {
 [[nodiscard]] Expected<ModelInfo> resolveModel(
     const std::string& name_or_path, const std::vector<std::filesystem::path>& extra_dirs = {});
 
-/// The default model (MOSAIC R3 scores).
-inline constexpr const char* kDefaultModelName = "mosaic_r3_scores";
-
-/// The default for 4:3 images (sonomap map's 320x240 rebuilt frames): MOSAIC R3 re-targeted to a
-/// 384x512 input (`scripts/fetch-models --model mosaic_r3 --input-size 384x512`). It sees a 4:3
-/// frame as the 512 network sees it letterboxed (its training protocol), at about half the cost.
-inline constexpr const char* kFourByThreeModelName = "mosaic_r3_384x512_scores";
+/// The default model: MOSAIC R3 (the most accurate of the networks on the NYUv2 dev frames,
+/// docs/evaluation.md), its scores taken at stride 4 before the graph's final upsampling
+/// (data/models/mosaic_r3_s4_scores.json): the same labels as mosaic_r3_scores, 50 ms faster.
+inline constexpr const char* kDefaultModelName = "mosaic_r3_s4_scores";
 
 }  // namespace sonomap::perception

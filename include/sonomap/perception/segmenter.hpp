@@ -17,10 +17,13 @@ struct ClassOutput {
   int num_classes = 0;
   int width_px = 0;   ///< network output width
   int height_px = 0;  ///< network output height
-  /// The part of the output that shows the image (all of it for kStretch, the top-left part for
-  /// kLetterbox); resizing back maps this rectangle onto the source image.
+  /// The part of the network input that shows the image (all of it for kStretch, the top-left
+  /// part for kLetterbox), in input pixels; resizing back maps it onto the source image.
   int content_width_px = 0;
   int content_height_px = 0;
+  /// Output pixel (x, y) sits on input pixel (stride x, stride y); content is in output pixels
+  /// times the stride, i.e. in input pixels.
+  int stride = 1;
   /// [class][y][x] scores (OutputKind::kScores); empty for label outputs.
   std::vector<float> scores;
   /// Class index per pixel: the network's labels, or argmax of scores.

@@ -47,7 +47,10 @@ struct MapConfig {
   struct Perception {
     bool enabled = true;  ///< false: geometry and color only
     std::string model;    ///< name or .onnx/.json path; empty: the default model if installed
-    int cnn_threads = 1;  ///< OpenCV DNN threads
+    /// OpenCV DNN threads. Two on the reference 2-core machine: offline 5.4 instead of 4.0
+    /// frames/s, and real-time keyframes 4.2 instead of 3.7 Hz with no frame dropped (the
+    /// geometry thread keeps up; docs/pipeline.md).
+    int cnn_threads = 2;
     /// kColor: the sensor's registered color image (organized frames; clouds fall back to
     /// kProjection); kProjection: the image rebuilt from the cloud (paper eq. 1).
     LabelSource label_source = LabelSource::kColor;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "sonomap/perception/category_segmentation.hpp"
@@ -142,6 +143,37 @@ TEST(CategorySegmentation, BilinearProbabilityResizeKeepsBoundariesInPlace) {
     }
   }
   EXPECT_NEAR(image.probability(0, 15, 5), 0.5f + 1.0f / 8, 1e-5f);  // 0.5 px from the edge
+}
+
+TEST(CategorySegmentation, StridedResizeSamplesWhereTheNetworksUpsamplingWould) {
+  // A stride-4 output of a 16x8 input: 4x2 pixels whose wall probability rises by 0.1 per pixel from 0.32
+  // in x (floor takes the rest). The network's own final Resize ("asymmetric") would give input
+  // pixel x the value at x / 4, the edge repeated past the last pixel; at the input size the
+  // strided resize must reproduce exactly that.
+  CategorySegmentation net;
+  net.width_px = 4;
+  net.height_px = 2;
+  net.probabilities.assign(kNumCategoryPlanes * 8, 0.0f);
+  for (int y = 0; y < 2; ++y) {
+    for (int x = 0; x < 4; ++x) {
+      net.probabilities[0 * 8 + y * 4 + x] = 0.32f + 0.1f * static_cast<float>(x);
+      net.probabilities[1 * 8 + y * 4 + x] = 0.68f - 0.1f * static_cast<float>(x);
+    }
+  }
+  const auto image = resizeToImage(net, 16, 8, 16, 8, 4);
+  ASSERT_EQ(image.width_px, 16);
+  ASSERT_EQ(image.height_px, 8);
+  for (int y = 0; y < 8; ++y) {
+    for (int x = 0; x < 16; ++x) {
+      const float expected = 0.32f + 0.1f * std::min(static_cast<float>(x) / 4.0f, 3.0f);
+      EXPECT_NEAR(image.probability(0, x, y), expected, 1e-3f) << x << "," << y;
+      EXPECT_NEAR(image.probability(0, x, y) + image.probability(1, x, y), 1.0f, 1e-5f);
+      EXPECT_EQ(image.labels(x, y), expected > 0.5f ? 0 : 1) << x << "," << y;
+    }
+  }
+  // Half the size: pixel u covers input pixels 2u and 2u + 1, sampled at their middle 2u + 0.5.
+  const auto half = resizeToImage(net, 16, 8, 8, 4, 4);
+  EXPECT_NEAR(half.probability(0, 1, 1), 0.32f + 0.1f * 2.5f / 4.0f, 1e-3f);
 }
 
 }  // namespace

@@ -152,6 +152,15 @@ TEST(ModelManifest, UnknownNamesAndBadManifestsAreClearErrors) {
       {R"({"name": "a", "file": "a.onnx", "input": {"width": 4, "height": 4},
           "output": {"kind": "scores", "num_classes": 3}})",
        "output: missing \"label_set\""},
+      {R"({"name": "a", "file": "a.onnx", "input": {"width": 12, "height": 8},
+          "output": {"kind": "scores", "num_classes": 3, "label_set": "x", "stride": 3}})",
+       "\"stride\" = 3 must be at most 64 and divide the input size 12x8"},
+      {R"({"name": "a", "file": "a.onnx", "input": {"width": 8, "height": 8},
+          "output": {"kind": "labels", "num_classes": 3, "label_set": "x", "stride": 4}})",
+       "\"stride\" = 4 needs \"kind\": \"scores\""},
+      {R"({"name": "a", "file": "a.onnx", "input": {"width": 8, "height": 8},
+          "output": {"kind": "scores", "num_classes": 3, "label_set": "x", "stride": 0}})",
+       "\"stride\" = 0 must be a positive integer"},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const fs::path path = dir.write("case" + std::to_string(i) + ".json", cases[i].text);

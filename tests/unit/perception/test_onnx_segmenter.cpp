@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -135,6 +137,58 @@ TEST(OnnxSegmenter, Ade20kSamplesGetTheirObviousCategories) {
   }
 }
 
+// mosaic_r3_s4_scores runs mosaic_r3_scores.onnx only up to the tensor before its final 4x
+// upsampling: its raw scores are the 512x512 ones at every 4th pixel (bit for bit: the
+// upsampling's "asymmetric" samples hit the grid), and its categories at the frame's size agree
+// with the full graph's nearly everywhere (they differ where interpolating probabilities rather
+// than scores moves a boundary; measured 99.89 % of 640x480 pixels, scores max difference 0).
+TEST(OnnxSegmenter, StrideFourScoresAreTheFullGraphsBeforeItsUpsampling) {
+  SONOMAP_REQUIRE_SHARED(image_path, "data/7scenes-redkitchen/frame-000000.color.jpg");
+  SONOMAP_REQUIRE_SHARED(models_dir, "models");
+  auto image = readColorImage(image_path);
+  ASSERT_TRUE(image) << image.error().message;
+  auto full_info = resolveModel("mosaic_r3_scores", {models_dir});
+  auto strided_info = resolveModel("mosaic_r3_s4_scores", {models_dir});
+  ASSERT_TRUE(full_info && strided_info);
+  EXPECT_EQ(strided_info->model_path, full_info->model_path);
+  EXPECT_EQ(strided_info->manifest.output_stride, 4);
+  auto full = createOnnxSegmenter(*full_info);
+  auto strided = createOnnxSegmenter(*strided_info);
+  ASSERT_TRUE(full && strided);
+  auto full_out = (*full)->segment(*image);
+  auto strided_out = (*strided)->segment(*image);
+  ASSERT_TRUE(full_out && strided_out);
+  ASSERT_EQ(strided_out->width_px, 128);
+  ASSERT_EQ(strided_out->height_px, 128);
+  EXPECT_EQ(strided_out->stride, 4);
+  EXPECT_EQ(strided_out->content_width_px, 512);
+  const std::size_t full_plane = 512 * 512;
+  const std::size_t plane = 128 * 128;
+  double max_diff = 0.0;
+  for (int c = 0; c < 32; ++c) {
+    for (int y = 0; y < 128; ++y) {
+      for (int x = 0; x < 128; ++x) {
+        const float a = strided_out->scores[c * plane + static_cast<std::size_t>(y) * 128 + x];
+        const float b = full_out->scores[c * full_plane + static_cast<std::size_t>(4 * y) * 512 +
+                                         static_cast<std::size_t>(4 * x)];
+        max_diff = std::max(max_diff, static_cast<double>(std::abs(a - b)));
+      }
+    }
+  }
+  EXPECT_LT(max_diff, 1e-4);
+  auto mapping = loadLabelMappingFor("ade20k", 32);
+  ASSERT_TRUE(mapping);
+  auto a = categoriesFromOutput(*full_out, *mapping, 1.0f, 640, 480);
+  auto b = categoriesFromOutput(*strided_out, *mapping, 1.0f, 640, 480);
+  ASSERT_TRUE(a && b);
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < a->labels.size(); ++i) same += a->labels[i] == b->labels[i];
+  const double agree = static_cast<double>(same) / static_cast<double>(a->labels.size());
+  std::printf("stride 4 vs full graph: scores max diff %.3g, categories agree on %.2f %%\n",
+              max_diff, 100.0 * agree);
+  EXPECT_GT(agree, 0.995);
+}
+
 // Writes a manifest for `model_file` with the given input size and class count into `dir`.
 fs::path writeManifest(const fs::path& dir, const std::string& name, const fs::path& model_file,
                        int size, int classes, const std::string& kind,
@@ -212,7 +266,7 @@ TEST_F(BadModels, ManifestThatDoesNotMatchTheModelIsAnError) {
     fs::path manifest;
     std::string expected;
   };
-  const std::vector<Case> cases = {
+  std::vector<Case> cases = {
       {writeManifest(dir_, "wrong_classes", scores, 512, 151, "scores"),
        "is not the [1,151,H,W] scores"},
       {writeManifest(dir_, "wrong_kind", scores, 512, 32, "labels"),
@@ -222,6 +276,22 @@ TEST_F(BadModels, ManifestThatDoesNotMatchTheModelIsAnError) {
       {writeManifest(dir_, "wrong_input", labels, 512, 32, "labels", "image"),
        "inference failed for input \"image\""},
   };
+  {
+    // An output tensor the graph does not have, and a stride the graph's output does not have.
+    const fs::path path = dir_ / "wrong_tensor.json";
+    std::ofstream(path) << fmt::format(
+        R"({{"name": "wrong_tensor", "file": "{}", "input": {{"width": 512, "height": 512}},
+            "output": {{"name": "t9999", "num_classes": 32, "label_set": "ade20k"}}}})",
+        scores.string());
+    const fs::path strided = dir_ / "wrong_stride.json";
+    std::ofstream(strided) << fmt::format(
+        R"({{"name": "wrong_stride", "file": "{}", "input": {{"width": 512, "height": 512}},
+            "output": {{"num_classes": 32, "label_set": "ade20k", "stride": 4}}}})",
+        scores.string());
+    cases.push_back({path, "names output \"t9999\", which is no tensor of the model"});
+    cases.push_back({strided, "output is 512x512 but the manifest's input is 512x512 with output "
+                              "stride 4"});
+  }
   for (const auto& c : cases) {
     auto info = resolveModel(c.manifest.string());
     ASSERT_TRUE(info) << info.error().message;
