@@ -11,7 +11,14 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(SONOMAP_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
-option(SONOMAP_BUILD_TESTS "Build the test suite" ON)
+option(SONOMAP_BUILD_APPS "Build the sonomap command-line tool (needs CLI11)" ON)
+option(SONOMAP_BUILD_BENCHMARKS "Build the Google Benchmark executables in bench/" ON)
+option(SONOMAP_BUILD_TESTS "Build the test suite (needs the command-line tool)" ON)
+if(SONOMAP_BUILD_TESTS AND NOT SONOMAP_BUILD_APPS)
+  message(FATAL_ERROR "SONOMAP_BUILD_TESTS=ON needs SONOMAP_BUILD_APPS=ON: the CLI tests run the "
+                      "sonomap binary (a library-only build: -DSONOMAP_BUILD_APPS=OFF "
+                      "-DSONOMAP_BUILD_TESTS=OFF -DSONOMAP_BUILD_BENCHMARKS=OFF)")
+endif()
 option(SONOMAP_NATIVE "Optimize for the build machine's CPU (-march=native)" OFF)
 # The Python module (python/, pybind11): on by default when pybind11 and Debian's Python are found.
 # Python3_EXECUTABLE is pinned to /usr/bin/python3 so a pyenv/conda python on PATH is not picked.
@@ -51,7 +58,9 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 find_package(octomap REQUIRED)
-find_package(CLI11 REQUIRED)
+if(SONOMAP_BUILD_APPS)
+  find_package(CLI11 REQUIRED)
+endif()
 find_package(nlohmann_json 3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
@@ -61,12 +70,19 @@ target_include_directories(sonomap_octomap SYSTEM INTERFACE ${OCTOMAP_INCLUDE_DI
 target_link_libraries(sonomap_octomap INTERFACE ${OCTOMAP_LIBRARIES})
 add_library(Sonomap::octomap ALIAS sonomap_octomap)
 
-# The data folder the project owns (material DB, label maps, model manifests).
+# The data folder the project owns (material DB, label maps, model manifests); installed to
+# <prefix>/share/sonomap (cmake/SonomapInstall.cmake).
 set(SONOMAP_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+include(GNUInstallDirs)
 
 add_subdirectory(src)
-add_subdirectory(apps/sonomap)
-add_subdirectory(bench)
+if(SONOMAP_BUILD_APPS)
+  add_subdirectory(apps/sonomap)
+endif()
+if(SONOMAP_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+include(SonomapInstall)
 
 if(SONOMAP_BUILD_TESTS)
   enable_testing()

@@ -3,6 +3,9 @@
 # imported targets Sonomap::opencv_<module> are made here.
 find_path(SONOMAP_OPENCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
 foreach(module core imgproc imgcodecs dnn)
+  if(TARGET Sonomap::opencv_${module})
+    continue()  # included again (sonomapConfig.cmake in a project that has them)
+  endif()
   find_library(SONOMAP_OPENCV_${module}_LIBRARY NAMES opencv_${module} REQUIRED)
   add_library(Sonomap::opencv_${module} UNKNOWN IMPORTED)
   set_target_properties(Sonomap::opencv_${module} PROPERTIES

@@ -26,3 +26,10 @@ foreach(dir unit/core unit/io unit/perception unit/map unit/acoustics unit/simul
 endforeach()
 # The web viewer (label web): sonomap view over HTTP, the three.js viewer in headless Chromium.
 add_subdirectory(web)
+
+# The installed package: `cmake --install` into a temporary prefix, then a project outside the tree
+# builds and runs against it with find_package(sonomap) (the same compiler and sanitizer flags).
+add_test(NAME Package.InstallAndConsume
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/test_install.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CXX_COMPILER} "${CMAKE_CXX_FLAGS}")
+set_tests_properties(Package.InstallAndConsume PROPERTIES LABELS package TIMEOUT 600)

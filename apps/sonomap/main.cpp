@@ -2,9 +2,29 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstdlib>
+#include <filesystem>
+#include <system_error>
+
 #include "command.hpp"
 
+namespace {
+/// An installed tool (<prefix>/bin/sonomap) reads the data files installed beside it,
+/// <prefix>/share/sonomap, not the source tree it was built from; $SONOMAP_DATA still wins.
+void useInstalledDataFolder() {
+  if (const char* env = std::getenv("SONOMAP_DATA"); env != nullptr && *env != '\0') return;
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return;
+  const auto data = exe.parent_path().parent_path() / "share" / "sonomap";
+  if (std::filesystem::is_regular_file(data / "materials" / "materials.json", ec)) {
+    ::setenv("SONOMAP_DATA", data.c_str(), 1);
+  }
+}
+}  // namespace
+
 int main(int argc, char** argv) {
+  useInstalledDataFolder();
   CLI::App app{"sonomap: 3-D occupancy maps with acoustic materials from RGB-D data"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "sonomap 0.1.0");

@@ -1,6 +1,3 @@
 file(GLOB SONOMAP_ACOUSTICS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 sonomap_module(acoustics SOURCES ${SONOMAP_ACOUSTICS_SOURCES}
   DEPS Sonomap::core Sonomap::map PRIVATE_DEPS nlohmann_json::nlohmann_json)
-if(TARGET sonomap_acoustics)
-  target_compile_definitions(sonomap_acoustics PRIVATE SONOMAP_DATA_DIR="${SONOMAP_DATA_DIR}")
-endif()

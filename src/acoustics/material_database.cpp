@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "json_text.hpp"
+#include "sonomap/core/data_dir.hpp"
 
 namespace sonomap::acoustics {
 
@@ -253,10 +254,10 @@ Status MaterialAssignment::checkUsedCategories(const MaterialDatabase& database,
 }
 
 std::filesystem::path defaultMaterialsPath() {
-  return std::filesystem::path(SONOMAP_DATA_DIR) / "materials" / "materials.json";
+  return dataDir() / "materials" / "materials.json";
 }
 std::filesystem::path defaultAssignmentPath() {
-  return std::filesystem::path(SONOMAP_DATA_DIR) / "materials" / "category_materials.json";
+  return dataDir() / "materials" / "category_materials.json";
 }
 
 std::string normalizedMaterialName(std::string_view name) {

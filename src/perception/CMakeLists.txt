@@ -3,6 +3,3 @@ sonomap_module(perception SOURCES ${SONOMAP_PERCEPTION_SOURCES}
   DEPS Sonomap::core
   PRIVATE_DEPS Sonomap::opencv_core Sonomap::opencv_imgproc Sonomap::opencv_imgcodecs Sonomap::opencv_dnn
                nlohmann_json::nlohmann_json)
-if(TARGET sonomap_perception)
-  target_compile_definitions(sonomap_perception PRIVATE SONOMAP_DATA_DIR="${SONOMAP_DATA_DIR}")
-endif()

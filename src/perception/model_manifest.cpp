@@ -233,11 +233,6 @@ Expected<ModelManifest> loadModelManifest(const fs::path& path) {
   return m;
 }
 
-fs::path dataDir() {
-  if (const char* env = std::getenv("SONOMAP_DATA"); env != nullptr && *env != '\0') return env;
-  return SONOMAP_DATA_DIR;
-}
-
 /// "; $SONOMAP_MODELS names /x, which is not a directory" for each such entry: a mistyped path
 /// is otherwise skipped without a word and the model reported missing.
 std::string modelsEnvNote() {

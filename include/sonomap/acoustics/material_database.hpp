@@ -56,7 +56,7 @@ class MaterialDatabase {
   /// Parses database JSON text; `what` names the source in errors.
   [[nodiscard]] static Expected<MaterialDatabase> parse(std::string_view json_text,
                                                         const std::string& what);
-  /// The project's database, SONOMAP_DATA_DIR/materials/materials.json.
+  /// The project's database, dataDir()/materials/materials.json (sonomap/core/data_dir.hpp).
   [[nodiscard]] static Expected<MaterialDatabase> loadDefault();
 
   /// The material named `name` (exact match), or null.
@@ -104,7 +104,7 @@ struct MaterialAssignment {
                                            const std::string& user) const;
 };
 
-/// SONOMAP_DATA_DIR/materials/materials.json and .../category_materials.json.
+/// dataDir()/materials/materials.json and .../category_materials.json.
 [[nodiscard]] std::filesystem::path defaultMaterialsPath();
 [[nodiscard]] std::filesystem::path defaultAssignmentPath();
 

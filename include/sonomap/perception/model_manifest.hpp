@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "sonomap/core/data_dir.hpp"
 #include "sonomap/core/error.hpp"
 
 namespace sonomap::perception {
@@ -60,8 +61,8 @@ struct ModelInfo {
 /// Parses and validates one manifest file; errors name the file and the field.
 [[nodiscard]] Expected<ModelManifest> loadModelManifest(const std::filesystem::path& path);
 
-/// The repo's data folder (SONOMAP_DATA_DIR at build time, $SONOMAP_DATA overrides).
-[[nodiscard]] std::filesystem::path dataDir();
+/// The data folder (sonomap/core/data_dir.hpp), also reachable as perception::dataDir().
+using ::sonomap::dataDir;
 
 /// Directories searched for model files, in order: `extra_dirs`, $SONOMAP_MODELS (':'-separated),
 /// then ../shared/models relative to the repo. Only existing directories are returned.
