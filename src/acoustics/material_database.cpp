@@ -253,9 +253,7 @@ Status MaterialAssignment::checkUsedCategories(const MaterialDatabase& database,
   return {};
 }
 
-std::filesystem::path defaultMaterialsPath() {
-  return dataDir() / "materials" / "materials.json";
-}
+std::filesystem::path defaultMaterialsPath() { return dataDir() / "materials" / "materials.json"; }
 std::filesystem::path defaultAssignmentPath() {
   return dataDir() / "materials" / "category_materials.json";
 }

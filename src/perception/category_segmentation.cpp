@@ -110,8 +110,8 @@ namespace {
 /// Bilinear sampling of strided planes: destination pixel (u, v) is input pixel
 /// x = (u + 0.5) content_w / width - 0.5 (centers aligned, as cv::resize), which a stride-s
 /// output holds at x / s; beyond the last output pixel the edge value repeats, as in TFLite.
-void resizeStrided(const CategorySegmentation& network, int content_width_px,
-                   int content_height_px, int stride, CategorySegmentation& s) {
+void resizeStrided(const CategorySegmentation& network, int content_width_px, int content_height_px,
+                   int stride, CategorySegmentation& s) {
   const int w = s.width_px;
   const int h = s.height_px;
   cv::Mat map_x(h, w, CV_32F);
@@ -139,8 +139,7 @@ void resizeStrided(const CategorySegmentation& network, int content_width_px,
 }  // namespace
 
 CategorySegmentation resizeToImage(const CategorySegmentation& network, int content_width_px,
-                                   int content_height_px, int width_px, int height_px,
-                                   int stride) {
+                                   int content_height_px, int width_px, int height_px, int stride) {
   CategorySegmentation s = emptySegmentation(width_px, height_px);
   if (stride > 1) {
     resizeStrided(network, content_width_px, content_height_px, stride, s);

@@ -219,14 +219,16 @@ Expected<ModelManifest> loadModelManifest(const fs::path& path) {
     auto stride = readPositiveInt(output, "stride", path, out_where);
     if (!stride) return stride.error();
     if (*stride > 64 || m.input_width_px % *stride != 0 || m.input_height_px % *stride != 0) {
-      return makeError("{}: output: \"stride\" = {} must be at most 64 and divide the input size "
-                       "{}x{}",
-                       path.string(), *stride, m.input_width_px, m.input_height_px);
+      return makeError(
+          "{}: output: \"stride\" = {} must be at most 64 and divide the input size "
+          "{}x{}",
+          path.string(), *stride, m.input_width_px, m.input_height_px);
     }
     if (*stride > 1 && m.output_kind != OutputKind::kScores) {
-      return makeError("{}: output: \"stride\" = {} needs \"kind\": \"scores\" (class maps are "
-                       "not interpolated)",
-                       path.string(), *stride);
+      return makeError(
+          "{}: output: \"stride\" = {} needs \"kind\": \"scores\" (class maps are "
+          "not interpolated)",
+          path.string(), *stride);
     }
     m.output_stride = *stride;
   }

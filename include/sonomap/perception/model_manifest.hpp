@@ -43,8 +43,8 @@ struct ModelManifest {
   std::string output_name;   ///< empty: the network's only output
   OutputKind output_kind = OutputKind::kScores;
   int num_classes = 0;
-  std::string label_set;                ///< label mapping data/labels/<label_set>_to_acoustic.csv
-  float softmax_temperature = 1.0f;     ///< scores are divided by this before the softmax
+  std::string label_set;             ///< label mapping data/labels/<label_set>_to_acoustic.csv
+  float softmax_temperature = 1.0f;  ///< scores are divided by this before the softmax
   /// Scores at 1/stride of the input resolution (a graph without its final upsampling): output
   /// pixel (x, y) is input pixel (stride x, stride y), as TFLite's "asymmetric" resize samples.
   int output_stride = 1;

@@ -146,9 +146,9 @@ TEST(CategorySegmentation, BilinearProbabilityResizeKeepsBoundariesInPlace) {
 }
 
 TEST(CategorySegmentation, StridedResizeSamplesWhereTheNetworksUpsamplingWould) {
-  // A stride-4 output of a 16x8 input: 4x2 pixels whose wall probability rises by 0.1 per pixel from 0.32
-  // in x (floor takes the rest). The network's own final Resize ("asymmetric") would give input
-  // pixel x the value at x / 4, the edge repeated past the last pixel; at the input size the
+  // A stride-4 output of a 16x8 input: 4x2 pixels whose wall probability rises by 0.1 per pixel
+  // from 0.32 in x (floor takes the rest). The network's own final Resize ("asymmetric") would give
+  // input pixel x the value at x / 4, the edge repeated past the last pixel; at the input size the
   // strided resize must reproduce exactly that.
   CategorySegmentation net;
   net.width_px = 4;

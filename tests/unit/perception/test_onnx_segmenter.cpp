@@ -289,8 +289,9 @@ TEST_F(BadModels, ManifestThatDoesNotMatchTheModelIsAnError) {
             "output": {{"num_classes": 32, "label_set": "ade20k", "stride": 4}}}})",
         scores.string());
     cases.push_back({path, "names output \"t9999\", which is no tensor of the model"});
-    cases.push_back({strided, "output is 512x512 but the manifest's input is 512x512 with output "
-                              "stride 4"});
+    cases.push_back({strided,
+                     "output is 512x512 but the manifest's input is 512x512 with output "
+                     "stride 4"});
   }
   for (const auto& c : cases) {
     auto info = resolveModel(c.manifest.string());
