@@ -23,3 +23,12 @@ if(SONOMAP_BUILD_TESTS)
   set_tests_properties(Python.Module PROPERTIES LABELS python TIMEOUT 900
     ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};SONOMAP_CLI=$<TARGET_FILE:sonomap>;SONOMAP_SHARED=${PROJECT_SOURCE_DIR}/../shared")
 endif()
+
+# `cmake --install`: the module and its stub into <prefix>/lib/python3.X/dist-packages (on
+# sys.path for /usr/local on Debian; for another prefix add it to PYTHONPATH). The module then
+# reads <prefix>/share/sonomap.
+set(SONOMAP_PYTHON_INSTALL_DIR
+    ${CMAKE_INSTALL_LIBDIR}/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages
+    CACHE STRING "Where cmake --install puts the sonomap Python module (relative to the prefix)")
+install(TARGETS sonomap_python LIBRARY DESTINATION ${SONOMAP_PYTHON_INSTALL_DIR})
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/sonomap.pyi DESTINATION ${SONOMAP_PYTHON_INSTALL_DIR})

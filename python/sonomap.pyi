@@ -48,6 +48,9 @@ class Map:
         assignment: Optional[str] = None,
     ) -> dict[str, Any]: ...
 
+def data_dir() -> str:
+    """The data folder: $SONOMAP_DATA, else <prefix>/share/sonomap when installed, else data/."""
+    ...
 def load_map(path: str) -> Map: ...
 def simulate(
     map: Map,

@@ -1,12 +1,16 @@
 // The `sonomap` Python module (pybind11): maps, mapping from numpy frames, queries, datasets,
 // room acoustics and the acoustic simulation, over the library's public API. docs/python.md.
 
+#include <dlfcn.h>
+
 #include <algorithm>
 #include <array>
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -21,6 +25,7 @@
 
 #include "sonomap/acoustics/material_database.hpp"
 #include "sonomap/acoustics/room_acoustics.hpp"
+#include "sonomap/core/data_dir.hpp"
 #include "sonomap/core/error.hpp"
 #include "sonomap/core/frame.hpp"
 #include "sonomap/core/transform.hpp"
@@ -541,11 +546,38 @@ class Mapper {
 }  // namespace
 }  // namespace sonomap::python
 
+namespace sonomap::python {
+/// An installed module (<prefix>/lib/python3.X/dist-packages/sonomap*.so) reads the data files
+/// installed with it, <prefix>/share/sonomap, not the source tree it was built from;
+/// $SONOMAP_DATA still wins.
+void useInstalledDataFolder() {
+  if (const char* env = std::getenv("SONOMAP_DATA"); env != nullptr && *env != '\0') return;
+  Dl_info info{};
+  if (::dladdr(reinterpret_cast<void*>(&useInstalledDataFolder), &info) == 0 ||
+      info.dli_fname == nullptr)
+    return;
+  std::error_code ec;
+  const auto module = std::filesystem::canonical(info.dli_fname, ec);
+  if (ec) return;
+  const auto data =
+      module.parent_path().parent_path().parent_path().parent_path() / "share" / "sonomap";
+  if (std::filesystem::is_regular_file(data / "materials" / "materials.json", ec)) {
+    ::setenv("SONOMAP_DATA", data.c_str(), 1);
+  }
+}
+}  // namespace sonomap::python
+
 PYBIND11_MODULE(sonomap, m) {
   using namespace sonomap;
   using namespace sonomap::python;
+  useInstalledDataFolder();
   m.doc() = "sonomap: 3-D occupancy maps with acoustic materials, room acoustics and simulation.";
 
+  m.def(
+      "data_dir", [] { return dataDir().string(); },
+      "The folder of sonomap's data files (material database, label maps, model manifests): "
+      "$SONOMAP_DATA, else <prefix>/share/sonomap for an installed module, else the source tree's "
+      "data/.");
   py::register_exception<LibraryError>(m, "Error", PyExc_RuntimeError);
   m.attr("Error").attr("__doc__") =
       "An error reported by the sonomap library (bad file, bad options, ...).";

@@ -1,6 +1,8 @@
 """sonomap.Map: load/save, counts, voxel arrays, queries, lifetime."""
 
 import gc
+import os
+import pathlib
 import re
 
 import numpy as np
@@ -152,3 +154,12 @@ def test_empty_map():
     assert m.occupied_count == 0 and m.bounds() == {}
     v = m.voxels()
     assert v["centers"].shape == (0, 3) and v["histograms"].shape == (0, 9)
+
+
+def test_data_dir_of_the_build_tree_is_the_source_data():
+    if os.environ.get("SONOMAP_DATA"):
+        assert sonomap.data_dir() == os.environ["SONOMAP_DATA"]
+        return
+    repo_data = pathlib.Path(__file__).resolve().parents[2] / "data"
+    assert pathlib.Path(sonomap.data_dir()).resolve() == repo_data
+    assert (repo_data / "materials" / "materials.json").is_file()

@@ -21,6 +21,18 @@ out=$(env -u SONOMAP_DATA "$tmp/build/consumer")
 echo "$out"
 [[ $out == "consumer ok: data $prefix/share/sonomap, "* ]] || {
   echo "test_install: the consumer did not read the installed data" >&2; exit 1; }
+# The Python module, when this build made one: importable from the prefix, reading its data.
+shopt -s nullglob
+modules=("$prefix"/lib/python3*/dist-packages/sonomap*.so)
+if ((${#modules[@]})); then
+  site=$(dirname "${modules[0]}")
+  [[ -e $site/sonomap.pyi ]] || { echo "test_install: $site/sonomap.pyi was not installed" >&2; exit 1; }
+  py=$(cd /tmp && env -u SONOMAP_DATA PYTHONPATH="$site" /usr/bin/python3 -c \
+    'import sonomap; print(sonomap.__file__, sonomap.data_dir())')
+  echo "python: $py"
+  [[ $py == "$site/"*" $prefix/share/sonomap" ]] || {
+    echo "test_install: the installed Python module did not read the installed data" >&2; exit 1; }
+fi
 # A library-only configure needs neither CLI11 nor Google Benchmark nor GoogleTest.
 cmake -S "$source_dir" -B "$tmp/libonly" -G Ninja -DSONOMAP_BUILD_APPS=OFF -DSONOMAP_BUILD_TESTS=OFF \
   -DSONOMAP_BUILD_BENCHMARKS=OFF -DSONOMAP_PYTHON=OFF >"$tmp/libonly.log" 2>&1 || {
