@@ -5,7 +5,8 @@ pybind11_add_module(sonomap_python MODULE NO_EXTRAS sonomap_module.cpp)
 set_target_properties(sonomap_python PROPERTIES OUTPUT_NAME sonomap CXX_VISIBILITY_PRESET hidden
                                                 LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(sonomap_python PRIVATE Sonomap::core Sonomap::io Sonomap::map
-                                             Sonomap::acoustics Sonomap::simulation Sonomap::pipeline)
+                                             Sonomap::perception Sonomap::acoustics
+                                             Sonomap::simulation Sonomap::pipeline)
 sonomap_target_defaults(sonomap_python)
 # The static libraries go into a shared object.
 foreach(module core io perception map acoustics simulation export pipeline)

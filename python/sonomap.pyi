@@ -48,6 +48,29 @@ class Map:
         assignment: Optional[str] = None,
     ) -> dict[str, Any]: ...
 
+class Segmentation(TypedDict):
+    labels: np.ndarray  # (H, W) uint8 category ids, 255 unknown
+    confidence: np.ndarray  # (H, W) float32, probability of the chosen label
+    probabilities: np.ndarray  # (9, H, W) float32: the 8 categories, then unknown
+
+class Segmenter:
+    """A segmentation network mapping pixels to the 8 acoustic categories (`sonomap segment`)."""
+    def __init__(self, model: str = "mosaic_r3_s4_scores", threads: int = 2,
+                 models_dirs: list[str] = ...) -> None: ...
+    def segment(self, image: np.ndarray) -> Segmentation:
+        """image: (H, W, 3) uint8 RGB. Releases the GIL; one inference at a time per Segmenter."""
+        ...
+    @property
+    def model(self) -> str: ...
+
+def segment(image: np.ndarray, model: str = "mosaic_r3_s4_scores") -> Segmentation:
+    """One-off segmentation (loads the model each call)."""
+    ...
+def dense_crf(image: np.ndarray, probabilities: np.ndarray, iterations: int = 5,
+              mode: str = "rgb", keep_unknown: bool = False) -> Segmentation:
+    """Dense CRF on (9, H, W) float32 probabilities of an (H, W, 3) uint8 image (densecrf's
+    parameters; mode 'lab': Bell et al. 2015)."""
+    ...
 def data_dir() -> str:
     """The data folder: $SONOMAP_DATA, else <prefix>/share/sonomap when installed, else data/."""
     ...

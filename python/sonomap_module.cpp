@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -34,6 +35,11 @@
 #include "sonomap/map/map_file.hpp"
 #include "sonomap/map/ray_traversal.hpp"
 #include "sonomap/map/voxel_map.hpp"
+#include "sonomap/perception/category_segmentation.hpp"
+#include "sonomap/perception/crf_refinement.hpp"
+#include "sonomap/perception/label_mapping.hpp"
+#include "sonomap/perception/model_manifest.hpp"
+#include "sonomap/perception/segmenter.hpp"
 #include "sonomap/pipeline/geometry_mapping.hpp"
 #include "sonomap/simulation/acoustic_scene.hpp"
 #include "sonomap/simulation/simulation.hpp"
@@ -460,6 +466,108 @@ struct Dataset {
   }
 };
 
+// ---------------------------------------------------------------------------------------------
+// Segmentation and the dense CRF
+
+Image<Rgb8> rgbImageArg(const py::handle& obj, const char* name) {
+  const auto a = checkedArray<std::uint8_t>(obj, name, {-1, -1, 3});
+  Image<Rgb8> image(static_cast<int>(a.shape(1)), static_cast<int>(a.shape(0)));
+  std::memcpy(image.data(), a.data(), image.size() * 3);
+  return image;
+}
+
+/// labels (H,W) uint8 (255 unknown), confidence (H,W) float32, probabilities (9,H,W) float32
+/// (planes: the 8 categories, then unknown).
+py::dict segmentationToDict(const perception::CategorySegmentation& s) {
+  const py::ssize_t h = s.height_px, w = s.width_px;
+  auto labels = newArray<std::uint8_t>({h, w});
+  auto confidence = newArray<float>({h, w});
+  auto probabilities = newArray<float>({perception::kNumCategoryPlanes, h, w});
+  std::memcpy(labels.mutable_data(), s.labels.data(), s.labels.size());
+  std::memcpy(confidence.mutable_data(), s.confidence.data(), s.confidence.size() * sizeof(float));
+  std::memcpy(probabilities.mutable_data(), s.probabilities.data(),
+              s.probabilities.size() * sizeof(float));
+  return py::dict("labels"_a = labels, "confidence"_a = confidence,
+                  "probabilities"_a = probabilities);
+}
+
+/// A loaded network. segment() releases the GIL; a mutex keeps one inference at a time per
+/// network (cv::dnn::Net is not reentrant).
+class PySegmenter {
+ public:
+  PySegmenter(const std::string& model, int threads, const std::vector<std::string>& models_dirs) {
+    if (threads < 1) valueError("threads: must be >= 1");
+    std::vector<std::filesystem::path> dirs(models_dirs.begin(), models_dirs.end());
+    dirs.push_back(perception::userModelsDir());
+    auto info = unwrap(perception::resolveModel(model, dirs));
+    mapping_ =
+        unwrap(perception::loadLabelMappingFor(info.manifest.label_set, info.manifest.num_classes));
+    perception::OnnxSegmenterOptions options;
+    options.num_threads = threads;
+    options.validate_on_load = true;
+    segmenter_ = unwrap(perception::createOnnxSegmenter(info, options));
+    name_ = info.manifest.name;
+  }
+
+  py::dict segment(const py::handle& image_obj) {
+    const Image<Rgb8> image = rgbImageArg(image_obj, "image");
+    Expected<perception::CategorySegmentation> s = [&] {
+      py::gil_scoped_release release;
+      const std::lock_guard lock(mutex_);
+      return perception::segmentCategories(*segmenter_, image, mapping_);
+    }();
+    return segmentationToDict(unwrap(std::move(s)));
+  }
+
+  [[nodiscard]] const std::string& name() const { return name_; }
+
+ private:
+  std::unique_ptr<perception::Segmenter> segmenter_;
+  perception::LabelMapping mapping_;
+  std::string name_;
+  std::mutex mutex_;
+};
+
+py::dict denseCrf(const py::handle& image_obj, const py::handle& probabilities_obj, int iterations,
+                  const std::string& mode, bool keep_unknown) {
+  const Image<Rgb8> image = rgbImageArg(image_obj, "image");
+  const int h = image.height(), w = image.width();
+  const auto p = checkedArray<float>(probabilities_obj, "probabilities",
+                                     {perception::kNumCategoryPlanes, h, w});
+  if (iterations < 0 || iterations > 100) valueError("iterations: must be in [0, 100]");
+  perception::CrfRefinementOptions options;
+  options.crf.iterations = iterations;
+  if (mode == "lab") {
+    options.crf.pairwise = perception::CrfPairwise::kLabBell;
+  } else if (mode != "rgb") {
+    valueError(fmt::format("mode: '{}' is not 'rgb' or 'lab'", mode));
+  }
+  options.unknown =
+      keep_unknown ? perception::UnknownPolicy::kKeep : perception::UnknownPolicy::kFill;
+  perception::CategorySegmentation s;
+  s.width_px = w;
+  s.height_px = h;
+  s.probabilities.assign(p.data(), p.data() + p.size());
+  for (std::size_t i = 0; i < static_cast<std::size_t>(w) * h; ++i) {
+    float sum = 0.0f;
+    for (int k = 0; k < perception::kNumCategoryPlanes; ++k) {
+      const float v = s.probabilities[static_cast<std::size_t>(k) * w * h + i];
+      if (!(v >= 0.0f && v <= 1.0f)) valueError("probabilities: values must be in [0, 1]");
+      sum += v;
+    }
+    if (std::abs(sum - 1.0f) > 1e-3f) {
+      valueError(
+          fmt::format("probabilities: pixel {} sums to {} (each pixel must sum to 1)", i, sum));
+    }
+  }
+  perception::updateLabelsFromProbabilities(s);
+  Expected<perception::CategorySegmentation> refined = [&] {
+    py::gil_scoped_release release;
+    return perception::refineWithDenseCrf(image, s, options);
+  }();
+  return segmentationToDict(unwrap(std::move(refined)));
+}
+
 class Mapper {
  public:
   Mapper(double resolution_m, double max_range_m, double min_depth_m, double max_depth_m,
@@ -675,6 +783,33 @@ PYBIND11_MODULE(sonomap, m) {
       "open_dataset",
       [](const std::string& path) { return Dataset{unwrap(io::openDataset(path))}; }, "path"_a,
       "Opens a dataset folder (7-Scenes, TUM RGB-D) or 'synthetic:office[:N]' (as the CLI).");
+
+  py::class_<PySegmenter>(m, "Segmenter",
+                          "A segmentation network (sonomap models list) mapping pixels to the 8 "
+                          "acoustic categories, as `sonomap segment` (no CRF).")
+      .def(py::init<const std::string&, int, const std::vector<std::string>&>(),
+           "model"_a = perception::kDefaultModelName, "threads"_a = 2,
+           "models_dirs"_a = std::vector<std::string>{},
+           "Loads a model by name, manifest or .onnx path; searched in models_dirs, the user "
+           "folder, $SONOMAP_MODELS and ../shared/models.")
+      .def("segment", &PySegmenter::segment, "image"_a,
+           "Segments an RGB image (H,W,3) uint8: dict(labels (H,W) uint8 category ids, 255 "
+           "unknown; confidence (H,W) float32; probabilities (9,H,W) float32, the 8 categories "
+           "then unknown).")
+      .def_property_readonly("model", &PySegmenter::name);
+  m.def(
+      "segment",
+      [](const py::handle& image, const std::string& model) {
+        return PySegmenter(model, 2, {}).segment(image);
+      },
+      "image"_a, "model"_a = perception::kDefaultModelName,
+      "One-off segmentation (loads the model each call; keep a Segmenter for many images).");
+  m.def("dense_crf", &denseCrf, "image"_a, "probabilities"_a, "iterations"_a = 5, "mode"_a = "rgb",
+        "keep_unknown"_a = false,
+        "The dense CRF (Kraehenbuehl & Koltun; mode 'lab': Bell et al. 2015) on per-pixel "
+        "probabilities (9,H,W) float32 of an RGB image (H,W,3) uint8, with densecrf's parameters: "
+        "dict(labels, confidence, probabilities) as Segmenter.segment. keep_unknown: a 9-label "
+        "CRF that keeps 'unknown'; else its probability is spread over the 8 categories.");
 
   py::class_<Mapper>(m, "Mapper", "Integrates RGB-D frames into a Map as `sonomap map` does.")
       .def(py::init<double, double, double, double, int, bool, int>(), "resolution_m"_a = 0.05,

@@ -7,15 +7,6 @@
 
 namespace sonomap::app {
 
-std::filesystem::path userModelsDir() {
-  if (const char* xdg = std::getenv("XDG_DATA_HOME"); xdg != nullptr && *xdg != '\0') {
-    return std::filesystem::path(xdg) / "sonomap" / "models";
-  }
-  const char* home = std::getenv("HOME");
-  return std::filesystem::path(home != nullptr && *home != '\0' ? home : ".") / ".local" / "share" /
-         "sonomap" / "models";
-}
-
 std::string cpuModelName() {
   std::ifstream in("/proc/cpuinfo");
   std::string line;

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "sonomap/core/error.hpp"
+#include "sonomap/perception/model_manifest.hpp"
 #include "sonomap/pipeline/geometry_mapping.hpp"
 
 namespace sonomap::app {
@@ -47,9 +48,9 @@ struct PathArgument {
 using FrameRange = pipeline::FrameRange;
 [[nodiscard]] Expected<FrameRange> parseFrameRange(const std::string& text);
 
-/// Where `sonomap models fetch` installs networks: $XDG_DATA_HOME/sonomap/models, else
-/// ~/.local/share/sonomap/models. Every command that loads a model searches it.
-[[nodiscard]] std::filesystem::path userModelsDir();
+/// Where `sonomap models fetch` installs networks (perception/model_manifest.hpp); every command
+/// that loads a model searches it.
+using perception::userModelsDir;
 
 /// The CPU's model name from /proc/cpuinfo, for benchmark reports; "unknown" if not found.
 [[nodiscard]] std::string cpuModelName();

@@ -235,6 +235,15 @@ Expected<ModelManifest> loadModelManifest(const fs::path& path) {
   return m;
 }
 
+fs::path userModelsDir() {
+  if (const char* xdg = std::getenv("XDG_DATA_HOME"); xdg != nullptr && *xdg != '\0') {
+    return fs::path(xdg) / "sonomap" / "models";
+  }
+  const char* home = std::getenv("HOME");
+  return fs::path(home != nullptr && *home != '\0' ? home : ".") / ".local" / "share" / "sonomap" /
+         "models";
+}
+
 /// "; $SONOMAP_MODELS names /x, which is not a directory" for each such entry: a mistyped path
 /// is otherwise skipped without a word and the model reported missing.
 std::string modelsEnvNote() {

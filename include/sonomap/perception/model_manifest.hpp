@@ -61,6 +61,11 @@ struct ModelInfo {
 /// Parses and validates one manifest file; errors name the file and the field.
 [[nodiscard]] Expected<ModelManifest> loadModelManifest(const std::filesystem::path& path);
 
+/// Where `sonomap models fetch` installs networks: $XDG_DATA_HOME/sonomap/models, else
+/// ~/.local/share/sonomap/models. Callers add it to the search directories (the CLI and the
+/// Python module do).
+[[nodiscard]] std::filesystem::path userModelsDir();
+
 /// The data folder (sonomap/core/data_dir.hpp), also reachable as perception::dataDir().
 using ::sonomap::dataDir;
 
