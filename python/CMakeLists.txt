@@ -9,7 +9,7 @@ target_link_libraries(sonomap_python PRIVATE Sonomap::core Sonomap::io Sonomap::
                                              Sonomap::simulation Sonomap::pipeline)
 sonomap_target_defaults(sonomap_python)
 # The static libraries go into a shared object.
-foreach(module core io perception map acoustics simulation export pipeline)
+foreach(module core io perception map acoustics simulation export render pipeline)
   if(TARGET sonomap_${module})
     set_target_properties(sonomap_${module} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   endif()

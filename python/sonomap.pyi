@@ -125,7 +125,13 @@ class Mapper:
         stride_px: int = 1,
         exact_rays: bool = False,
         threads: int = 2,
-    ) -> None: ...
+        model: Optional[str] = None,
+        config: Optional[str] = None,
+        cnn_threads: int = 0,
+    ) -> None:
+        """model (a name, or 'default') or config (a `sonomap map` YAML file): label every frame
+        with the network chain of `sonomap map` (then add_frame takes no labels)."""
+        ...
     def add_frame(
         self,
         depth_m: npt.NDArray[np.float32],
@@ -139,3 +145,7 @@ class Mapper:
     def map(self) -> Map: ...
     @property
     def frames(self) -> int: ...
+    @property
+    def labels(self) -> Optional[str]:
+        """What labels the frames (as `sonomap map` prints it), or None."""
+        ...

@@ -41,6 +41,8 @@
 #include "sonomap/perception/model_manifest.hpp"
 #include "sonomap/perception/segmenter.hpp"
 #include "sonomap/pipeline/geometry_mapping.hpp"
+#include "sonomap/pipeline/map_config.hpp"
+#include "sonomap/pipeline/perception_labeling.hpp"
 #include "sonomap/simulation/acoustic_scene.hpp"
 #include "sonomap/simulation/simulation.hpp"
 
@@ -571,7 +573,22 @@ py::dict denseCrf(const py::handle& image_obj, const py::handle& probabilities_o
 class Mapper {
  public:
   Mapper(double resolution_m, double max_range_m, double min_depth_m, double max_depth_m,
-         int stride_px, bool exact_rays, int threads) {
+         int stride_px, bool exact_rays, int threads, const std::optional<std::string>& model,
+         const std::optional<std::string>& config, int cnn_threads) {
+    if (model || config) {
+      // The perception chain of `sonomap map`: its config's perception section (or the
+      // defaults), the model and DNN threads given here winning.
+      pipeline::MapConfig run;
+      if (config) run = unwrap(pipeline::loadMapConfig(*config));
+      if (model) run.perception.model = *model == "default" ? std::string() : *model;
+      if (cnn_threads > 0) run.perception.cnn_threads = cnn_threads;
+      run.perception.enabled = true;
+      if (const Status s = run.validate(); !s) valueError(s.error().message);
+      std::string warning;
+      labeling_ = unwrap(pipeline::PerceptionLabeling::create(run.perception, &warning));
+      if (!labeling_) throw LibraryError(warning);
+      labeler_ = labeling_->labeler();
+    }
     map::MapOptions mo;
     mo.resolution_m = resolution_m;
     check(mo.validate());
@@ -607,6 +624,7 @@ class Mapper {
       std::memcpy(f.color.data(), color.data(), f.color.size() * 3);
     }
     if (!labels_obj.is_none()) {
+      if (labeler_) valueError("labels: this Mapper labels frames with its network (model=...)");
       const auto labels = checkedArray<std::uint8_t>(labels_obj, "labels", {h, w});
       f.categories = Image<std::uint8_t>(w, h);
       std::memcpy(f.categories.data(), labels.data(), f.categories.size());
@@ -627,7 +645,7 @@ class Mapper {
     map::ScanStats s;
     io::CloudStats cloud_stats;
     {
-      auto scan = pipeline::frameToWorldScan(f, cloud_);
+      auto scan = pipeline::frameToWorldScan(f, cloud_, labeler_);
       if (!scan) {
         throw LibraryError(scan.error().message);
       }
@@ -643,8 +661,14 @@ class Mapper {
 
   [[nodiscard]] const MapPtr& map() const { return map_; }
   [[nodiscard]] std::size_t frames() const { return frames_; }
+  [[nodiscard]] py::object labels() const {
+    if (!labeling_) return py::none();
+    return py::str(labeling_->description());
+  }
 
  private:
+  std::shared_ptr<pipeline::PerceptionLabeling> labeling_;
+  pipeline::CloudLabeler labeler_;
   MapPtr map_;
   io::CloudOptions cloud_;
   map::IntegrationOptions integration_;
@@ -812,11 +836,15 @@ PYBIND11_MODULE(sonomap, m) {
         "CRF that keeps 'unknown'; else its probability is spread over the 8 categories.");
 
   py::class_<Mapper>(m, "Mapper", "Integrates RGB-D frames into a Map as `sonomap map` does.")
-      .def(py::init<double, double, double, double, int, bool, int>(), "resolution_m"_a = 0.05,
-           "max_range_m"_a = -1.0, "min_depth_m"_a = 0.1, "max_depth_m"_a = 4.0, "stride_px"_a = 1,
-           "exact_rays"_a = false, "threads"_a = 2,
+      .def(py::init<double, double, double, double, int, bool, int,
+                    const std::optional<std::string>&, const std::optional<std::string>&, int>(),
+           "resolution_m"_a = 0.05, "max_range_m"_a = -1.0, "min_depth_m"_a = 0.1,
+           "max_depth_m"_a = 4.0, "stride_px"_a = 1, "exact_rays"_a = false, "threads"_a = 2,
+           "model"_a = py::none(), "config"_a = py::none(), "cnn_threads"_a = 0,
            "Options as the CLI's (map.resolution_m, map.max_range_m, input.*, map.exact_rays, "
-           "map.threads).")
+           "map.threads). model (a name, or 'default') or config (a `sonomap map` YAML file, its "
+           "perception section) labels every frame with the network chain of `sonomap map`; "
+           "cnn_threads > 0 overrides perception.cnn_threads.")
       .def("add_frame", &Mapper::addFrame, "depth_m"_a, "color"_a, "K"_a, "T_world_sensor"_a,
            "labels"_a = py::none(),
            "Back-projects one frame (depth (H,W) float32 metres, color (H,W,3) uint8, K (3,3) "
@@ -826,5 +854,7 @@ PYBIND11_MODULE(sonomap, m) {
            "the scan's counts.")
       .def("finish", &Mapper::map, "The map built so far (shared with .map).")
       .def_property_readonly("map", &Mapper::map)
-      .def_property_readonly("frames", &Mapper::frames);
+      .def_property_readonly("frames", &Mapper::frames)
+      .def_property_readonly("labels", &Mapper::labels,
+                             "What labels the frames (as `sonomap map` prints it), or None.");
 }

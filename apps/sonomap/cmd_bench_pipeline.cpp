@@ -68,7 +68,7 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
   if (args.config_path.empty() || given(args.cnn_threads_opt)) {
     perception.cnn_threads = args.cnn_threads;
   }
-  const auto labeling = orFail(PerceptionLabeling::create(perception, "sonomap bench pipeline"));
+  const auto labeling = orFail(createLabeling(perception, "sonomap bench pipeline"));
   if (!labeling) fail(makeError("bench pipeline needs a segmentation model (--model)"));
   std::printf("machine: %s, %u hardware threads\n", cpuModelName().c_str(),
               std::thread::hardware_concurrency());

@@ -174,8 +174,7 @@ void runDemo(const DemoArgs& args) {
   pipeline::MapConfig::Perception perception;
   perception.model = args.model;
   std::shared_ptr<PerceptionLabeling> labeling;
-  if (!args.model.empty())
-    labeling = orFail(PerceptionLabeling::create(perception, "sonomap demo"));
+  if (!args.model.empty()) labeling = orFail(createLabeling(perception, "sonomap demo"));
   std::printf("  room 6.7 x 6.8 x 2.5 m, camera 1.08 m above the floor, labels from %s\n",
               labeling ? labeling->description().c_str() : "the ground truth");
 

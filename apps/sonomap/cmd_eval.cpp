@@ -277,7 +277,7 @@ void runEvalLabels(const EvalArgs& args) {
   }
   std::shared_ptr<PerceptionLabeling> labeling;
   if (!args.oracle && !noise) {
-    labeling = orFail(PerceptionLabeling::create(perception, "sonomap eval labels"));
+    labeling = orFail(createLabeling(perception, "sonomap eval labels"));
     if (!labeling) {
       fail(
           makeError("eval labels needs a segmentation model (sonomap models list; --model), or "

@@ -137,7 +137,7 @@ void runMap(const MapArgs& args) {
   integration.ray_subsampling = pipeline::raySubsamplingOf(config.map.rays);
 
   std::fprintf(stderr, "sonomap map: %s\n", source->description().c_str());
-  const auto labeling = orFail(PerceptionLabeling::create(config.perception, "sonomap map"));
+  const auto labeling = orFail(createLabeling(config.perception, "sonomap map"));
   pipeline::CloudLabeler labeler;
   if (labeling) {
     std::fprintf(stderr, "sonomap map: labels from %s\n", labeling->description().c_str());

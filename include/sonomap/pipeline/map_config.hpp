@@ -47,9 +47,9 @@ struct MapConfig {
   struct Perception {
     bool enabled = true;  ///< false: geometry and color only
     std::string model;    ///< name or .onnx/.json path; empty: the default model if installed
-    /// OpenCV DNN threads. Two on the reference 2-core machine: offline 5.4 instead of 4.0
-    /// frames/s, and real-time keyframes 4.2 instead of 3.7 Hz with no frame dropped (the
-    /// geometry thread keeps up; docs/pipeline.md).
+    /// OpenCV DNN threads. Two on the reference 2-core machine (7-Scenes, 300 frames): offline
+    /// 5.1 instead of 4.0 frames/s, real-time keyframes 3.9 instead of 3.6 Hz, no frame dropped
+    /// (the geometry thread keeps up; README, Performance).
     int cnn_threads = 2;
     /// kColor: the sensor's registered color image (organized frames; clouds fall back to
     /// kProjection); kProjection: the image rebuilt from the cloud (paper eq. 1).
