@@ -32,7 +32,9 @@ thread_local bool pool_gone = false;
 thread_local Pool pool;
 
 Pool::~Pool() {
-  for (const auto& [size, block] : blocks) ::operator delete(block, size, kAlignment);
+  // Unsized aligned deletes throughout: clang 14 (the fuzz build) declares the sized ones only
+  // with -fsized-deallocation, and the unsized form is valid for any aligned new.
+  for (const auto& entry : blocks) ::operator delete(entry.second, kAlignment);
   blocks.clear();
   pool_gone = true;
 }
@@ -58,19 +60,19 @@ void* recycledAllocate(std::size_t bytes) {
 void recycledFree(void* p, std::size_t bytes) noexcept {
   if (p == nullptr) return;
   if (bytes < kMinPooledBytes) {
-    ::operator delete(p, std::max<std::size_t>(bytes, 1), kAlignment);
+    ::operator delete(p, kAlignment);
     return;
   }
   const std::size_t size = blockSize(bytes);
   if (pool_gone || pool.bytes + size > kMaxPooledBytes || pool.blocks.size() >= kMaxPooledBlocks) {
-    ::operator delete(p, size, kAlignment);
+    ::operator delete(p, kAlignment);
     return;
   }
   try {
     pool.blocks.emplace_back(size, p);
     pool.bytes += size;
   } catch (...) {  // no memory for the bookkeeping: just free the block
-    ::operator delete(p, size, kAlignment);
+    ::operator delete(p, kAlignment);
   }
 }
 
