@@ -10,12 +10,11 @@
 #include "map_config_flags.hpp"
 #include "map_run.hpp"
 #include "progress.hpp"
-#include "sonomap/core/atomic_file.hpp"
 #include "sonomap/io/frame_source.hpp"
 #include "sonomap/map/map_file.hpp"
 #include "sonomap/pipeline/checkpoint.hpp"
+#include "sonomap/pipeline/mapping_session.hpp"
 #include "sonomap/pipeline/output_folder.hpp"
-#include "sonomap/pipeline/realtime_mapping.hpp"
 
 namespace sonomap::app {
 namespace {
@@ -31,17 +30,6 @@ struct MapArgs {
   bool print_config = false;
   ConfigFlags config;
 };
-
-pipeline::MapGuard guardOf(const MapConfig& config) {
-  pipeline::MapGuard guard;
-  guard.max_memory_bytes = static_cast<std::size_t>(config.map.max_memory_mib * 1024.0 * 1024.0);
-  if (config.map.extent_m.size() == 6) {
-    const auto& e = config.map.extent_m;
-    guard.extent_W =
-        Eigen::AlignedBox3d(Eigen::Vector3d(e[0], e[1], e[2]), Eigen::Vector3d(e[3], e[4], e[5]));
-  }
-  return guard;
-}
 
 void printStage(const char* name, double total_s, std::size_t frames) {
   std::printf("  %-34s %9.2f s %10.1f ms/frame\n", name, total_s,
@@ -106,18 +94,14 @@ void runMap(const MapArgs& args) {
                  stale);
   }
 
-  map::MapOptions map_options;
-  map_options.resolution_m = config.map.resolution_m;
-  orFail(map_options.validate());
-  map::VoxelMap m(map_options);
+  pipeline::SessionSetup setup;
+  setup.output_dir = dir;
+  setup.dataset = args.dataset;
   FrameRange range = requested;
   if (checkpoint) {
-    if (checkpoint->second.resolution_m() != config.map.resolution_m) {
-      fail(makeError("{}: resolution {} m differs from the run's {} m", checkpoint->first.map_file,
-                     checkpoint->second.resolution_m(), config.map.resolution_m));
-    }
-    m = std::move(checkpoint->second);
     range.first = checkpoint->first.next_position;
+    setup.resume_map = std::move(checkpoint->second);
+    setup.first_position = range.first;
     std::fprintf(stderr, "sonomap map: resuming at frame position %zu from %s\n", range.first,
                  (dir / checkpoint->first.map_file).c_str());
   }
@@ -126,109 +110,67 @@ void runMap(const MapArgs& args) {
   const bool all_integrated = checkpoint && range.first >= std::min(requested.last, source->size());
   const FrameRange clipped = all_integrated ? FrameRange{range.first, range.first}
                                             : orFail(pipeline::clipRange(range, source->size()));
-
-  io::CloudOptions cloud;
-  cloud.stride_px = config.input.stride_px;
-  cloud.min_depth_m = config.input.min_depth_m;
-  cloud.max_depth_m = config.input.max_depth_m;
-  map::IntegrationOptions integration;
-  integration.max_range_m = config.map.max_range_m;
-  integration.threads = config.map.threads;
-  integration.ray_subsampling = pipeline::raySubsamplingOf(config.map.rays);
+  const std::size_t frames_selected = clipped.last - clipped.first;
 
   std::fprintf(stderr, "sonomap map: %s\n", source->description().c_str());
-  const auto labeling = orFail(createLabeling(config.perception, "sonomap map"));
-  pipeline::CloudLabeler labeler;
+  Progress progress(config.realtime.enabled ? "mapping (real-time)" : "mapping");
+  setup.progress = [&](std::size_t done, std::size_t total) { progress.update(done, total); };
+  setup.frames_expected = frames_selected;
+  std::string warning;
+  const auto session = orFail(pipeline::MappingSession::create(config, std::move(setup), &warning));
+  if (!warning.empty()) std::fprintf(stderr, "sonomap map: warning: %s\n", warning.c_str());
+  const auto& labeling = session->labeling();
   if (labeling) {
     std::fprintf(stderr, "sonomap map: labels from %s\n", labeling->description().c_str());
-    const std::set<std::size_t> frames(config.output.render_frames.begin(),
-                                       config.output.render_frames.end());
-    labeler = labeling->labeler(frames, dir / "frames");
   } else if (!config.output.render_frames.empty()) {
     std::fprintf(stderr, "sonomap map: warning: render_frames needs labels from a model\n");
   }
-  pipeline::FrameCallback write_checkpoint;
-  if (config.checkpoint.every_frames > 0) {
-    write_checkpoint = [&](std::size_t next, const map::VoxelMap& current) -> Status {
-      return pipeline::writeCheckpoint(dir, current, {next, args.dataset, config_yaml, ""});
-    };
-  }
-  const auto guard = guardOf(config);
 
-  Progress progress(config.realtime.enabled ? "mapping (real-time)" : "mapping");
-  const auto on_progress = [&](std::size_t done, std::size_t total) {
-    progress.update(done, total);
-  };
-  const std::size_t frames_selected = clipped.last - clipped.first;
-  std::size_t frames_integrated = 0;
-  std::size_t points = 0;
-  double wall_s = 0.0;
+  // The loop: the dataset's frames at the sensor rate (real time) or as fast as they are taken.
+  double read_s = 0.0;
+  if (!all_integrated) {
+    orFail(pipeline::replay(*source, clipped, *session,
+                            config.realtime.enabled ? config.realtime.sensor_rate_hz : 0.0,
+                            &read_s));
+  }
+  const pipeline::SessionStats stats = orFail(session->finish());
+
   std::vector<std::pair<std::string, double>> stage_s;
   std::vector<std::string> notes;
-  Eigen::Vector3d camera_up_sum_W = Eigen::Vector3d::Zero();
-  // What both modes take alike (their option structs are separate types).
-  const auto set_common = [&](auto& options) {
-    options.frames = clipped;
-    options.cloud = cloud;
-    options.integration = integration;
-    options.labeler = labeler;
-    options.guard = guard;
-    options.after_frame = write_checkpoint;
-    options.after_frame_every = static_cast<std::size_t>(config.checkpoint.every_frames);
-  };
   if (all_integrated) {
     notes.push_back("every frame was integrated before the interruption: outputs written only");
-  } else if (config.realtime.enabled) {
-    pipeline::RealtimeOptions options;
-    set_common(options);
-    options.keyframes = {config.realtime.keyframe_interval, config.realtime.keyframe_translation_m,
-                         config.realtime.keyframe_rotation_deg};
-    options.sensor_rate_hz = config.realtime.sensor_rate_hz;
-    options.queue_capacity = static_cast<std::size_t>(config.realtime.queue_capacity);
-    const auto stats = orFail(pipeline::mapRealtime(*source, m, options, on_progress));
-    frames_integrated = stats.frames_integrated;
-    camera_up_sum_W = stats.camera_up_sum_W;
-    points = stats.points;
-    wall_s = stats.wall_s;
+  } else if (stats.realtime) {
+    const auto& live = stats.live;
     double geometry_s = 0.0;
-    for (const double ms : stats.geometry_ms) geometry_s += ms / 1e3;
+    for (const double ms : live.geometry_ms) geometry_s += ms / 1e3;
     stage_s.emplace_back("geometry (back-projection + map)", geometry_s);
     notes.push_back(fmt::format(
         "real-time: {} of {} frames integrated ({} dropped by the queue), geometry median {:.1f} "
         "ms/frame, {:.1f} frames/s; {} keyframes labelled ({:.2f} Hz, median latency {:.0f} ms)",
-        stats.frames_integrated, stats.frames_offered, stats.frames_dropped,
-        pipeline::median(stats.geometry_ms), stats.geometryFps(), stats.keyframes_labelled,
-        stats.keyframeHz(), pipeline::median(stats.label_latency_ms)));
+        live.frames_integrated, live.frames_offered, live.frames_dropped,
+        pipeline::median(live.geometry_ms), live.geometryFps(), live.keyframes_labelled,
+        live.keyframeHz(), pipeline::median(live.label_latency_ms)));
   } else {
-    pipeline::GeometryMappingOptions options;
-    set_common(options);
-    const auto stats = orFail(pipeline::mapGeometry(*source, m, options, on_progress));
-    frames_integrated = stats.frames;
-    camera_up_sum_W = stats.camera_up_sum_W;
-    points = stats.points;
-    wall_s = stats.wall_s;
-    if (stats.frames_without_points > 0) {
+    const auto& offline = stats.offline;
+    if (offline.frames_without_points > 0) {
       notes.push_back(fmt::format("{} of {} frames had no valid depth in range",
-                                  stats.frames_without_points, stats.frames));
+                                  offline.frames_without_points, offline.frames));
     }
-    stage_s.emplace_back("load (decode + back-projection)", stats.load_s);
-    stage_s.emplace_back("integration (ray casting)", stats.integrate_s);
+    stage_s.emplace_back("load (decode + back-projection)", read_s + offline.load_s);
+    stage_s.emplace_back("integration (ray casting)", offline.integrate_s);
     notes.push_back(fmt::format(
-        "points {} (invalid depth {}, out of depth range {}, non-finite {})", stats.points,
-        stats.invalid_depth, stats.out_of_depth_range, stats.skipped_nonfinite));
+        "points {} (invalid depth {}, out of depth range {}, non-finite {})", offline.points,
+        offline.invalid_depth, offline.out_of_depth_range, offline.skipped_nonfinite));
   }
 
-  const auto outputs = orFail(writeMapOutputs(m, config.output, dir, sceneUp(camera_up_sum_W)));
-  for (const auto& warning : outputs.warnings) {
-    std::fprintf(stderr, "sonomap map: warning: %s\n", warning.c_str());
+  const auto outputs = orFail(session->writeOutputs(dir));
+  for (const auto& warning_text : outputs.warnings) {
+    std::fprintf(stderr, "sonomap map: warning: %s\n", warning_text.c_str());
   }
-  orFail(writeFileAtomically(dir / "config.yaml", [&](std::ostream& o) -> Status {
-    o << "# the effective config of this run (sonomap map --config "
-      << (dir / "config.yaml").string() << ")\n"
-      << config_yaml;
-    return {};
-  }));
-  pipeline::removeCheckpoint(dir);
+  const map::VoxelMap& m = session->map();
+  const std::size_t frames_integrated = stats.frames_integrated;
+  const std::size_t points = stats.points;
+  const double wall_s = stats.wall_s;
 
   const map::MapStats s = m.stats();
   std::printf("\nmapped %zu of %zu frames (%zu points) in %.2f s: %.1f frames/s\n",
@@ -277,7 +219,7 @@ void runMap(const MapArgs& args) {
       }
     }
   }
-  std::printf("wrote %s/{%s, config.yaml}\n", dir.c_str(), files.c_str());
+  std::printf("wrote %s/{%s}\n", dir.c_str(), files.c_str());
 }
 
 void runInfo(const std::string& path) {

@@ -26,6 +26,15 @@ VoxelMap::~VoxelMap() = default;
 VoxelMap::VoxelMap(VoxelMap&&) noexcept = default;
 VoxelMap& VoxelMap::operator=(VoxelMap&&) noexcept = default;
 
+VoxelMap VoxelMap::copy() const {
+  VoxelMap out(options_);
+  out.model_ = model_;
+  out.blocks_.reserve(blocks_.size());
+  for (const auto& [key, block] : blocks_)
+    out.blocks_.emplace(key, std::make_unique<VoxelBlock>(*block));
+  return out;
+}
+
 ScanStats VoxelMap::integrateScan(const Eigen::Vector3f& origin_W, const PointCloud& cloud_W,
                                   const IntegrationOptions& options) {
   return integrator_->integrate(*this, origin_W, cloud_W, options);

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <future>
+#include <optional>
+
+#include "sonomap/pipeline/mapping_session.hpp"
 
 namespace sonomap::pipeline {
 namespace {
@@ -113,57 +115,26 @@ Expected<GeometryMappingStats> mapGeometry(const io::FrameSource& source, map::V
   auto range = clipRange(options.frames, source.size());
   if (!range) return range.error();
   const auto wall_start = std::chrono::steady_clock::now();
-  GeometryMappingStats stats;
-  double load_s = 0.0;
-  auto load = [&source, &options, &load_s](std::size_t position) -> Expected<WorldScan> {
-    const auto start = std::chrono::steady_clock::now();
-    auto frame = source.read(position);
-    if (!frame) return frame.error();
-    auto scan = frameToWorldScan(*frame, options.cloud, options.labeler);
-    load_s += secondsSince(start);
-    return scan;
-  };
-  const std::size_t total = range->last - range->first;
-  // One frame of look-ahead: decoding JPEG/PNG overlaps with ray casting.
-  std::future<Expected<WorldScan>> next = std::async(std::launch::async, load, range->first);
-  PoseJumpGuard pose_jumps;
-  for (std::size_t position = range->first; position < range->last; ++position) {
-    Expected<WorldScan> scan = next.get();
-    if (position + 1 < range->last) next = std::async(std::launch::async, load, position + 1);
-    if (!scan) {
-      if (next.valid()) next.wait();
-      return scan.error();
-    }
-    Status guarded = checkExtent(*scan, options.guard);
-    if (guarded) guarded = pose_jumps.check(*scan, options.guard);
-    if (!guarded) {
-      if (next.valid()) next.wait();
-      return guarded.error();
-    }
-    const auto start = std::chrono::steady_clock::now();
-    const map::ScanStats s = map.integrateScan(scan->origin_W, scan->cloud_W, options.integration);
-    stats.integrate_s += secondsSince(start);
-    ++stats.frames;
-    stats.camera_up_sum_W += scan->camera_up_W;
-    if (scan->cloud_W.points.empty()) ++stats.frames_without_points;
-    stats.points += s.points - s.skipped_nonfinite;
-    stats.skipped_nonfinite += s.skipped_nonfinite;
-    stats.invalid_depth += scan->cloud_stats.invalid_depth;
-    stats.out_of_depth_range += scan->cloud_stats.out_of_range;
-    Status after = checkMemory(map, options.guard, scan->frame_index);
-    if (after && options.after_frame &&
-        stats.frames % std::max<std::size_t>(options.after_frame_every, 1) == 0) {
-      after = options.after_frame(position + 1, map);
-    }
-    if (!after) {
-      if (next.valid()) next.wait();
-      return after.error();
-    }
-    if (progress) progress(stats.frames, total);
-  }
-  stats.load_s = load_s;
-  stats.wall_s = secondsSince(wall_start);
-  return stats;
+  SessionOptions session_options;
+  session_options.cloud = options.cloud;
+  session_options.integration = options.integration;
+  session_options.labeler = options.labeler;
+  session_options.guard = options.guard;
+  session_options.after_frame = options.after_frame;
+  session_options.after_frame_every = options.after_frame_every;
+  session_options.first_position = range->first;
+  session_options.progress = progress;
+  session_options.frames_expected = range->last - range->first;
+  MappingSession session(std::move(map), std::move(session_options));
+  double read_s = 0.0;
+  const Status fed = replay(source, *range, session, 0.0, &read_s);
+  auto stats = session.finish();
+  map = session.takeMap();
+  if (!stats) return stats.error();
+  if (!fed) return fed.error();
+  stats->offline.load_s += read_s;
+  stats->offline.wall_s = secondsSince(wall_start);
+  return stats->offline;
 }
 
 }  // namespace sonomap::pipeline

@@ -100,6 +100,9 @@ class VoxelMap {
   ~VoxelMap();
   VoxelMap(VoxelMap&&) noexcept;
   VoxelMap& operator=(VoxelMap&&) noexcept;
+  /// A deep copy of the stored map (not of the per-scan buffers). Explicit, as it costs as much
+  /// memory as the map: e.g. a snapshot to publish while mapping goes on.
+  [[nodiscard]] VoxelMap copy() const;
 
   [[nodiscard]] const MapOptions& options() const { return options_; }
   [[nodiscard]] double resolution_m() const { return options_.resolution_m; }
