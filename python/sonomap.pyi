@@ -1,6 +1,6 @@
 """Type stubs of the sonomap Python module (python/sonomap_module.cpp, docs/python.md)."""
 
-from typing import Any, Iterator, Optional, Sequence, TypedDict
+from typing import Any, Iterator, Optional, Sequence, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -114,6 +114,46 @@ class Dataset(Sequence[Frame]):
     def description(self) -> str: ...
 
 def open_dataset(path: str) -> Dataset: ...
+
+class Session:
+    """One mapping run of `sonomap map` (config, perception chain, real-time worker, guards,
+    outputs) fed with numpy frames: pipeline::MappingSession."""
+
+    def __init__(self, config: Union[str, dict[str, Any], None] = None, **sections: dict[str, Any]) -> None:
+        """config: a `sonomap map` YAML file or a dict of its sections; keyword arguments are
+        sections too (map={'resolution_m': 0.05}, realtime={'enabled': True}) and win over config
+        key by key."""
+        ...
+    def add_frame(
+        self,
+        depth_m: npt.NDArray[np.float32],
+        color: Optional[npt.NDArray[np.uint8]],
+        K: npt.NDArray[np.float64],
+        T_world_sensor: npt.NDArray[np.float64],
+        labels: Optional[npt.NDArray[np.uint8]] = None,
+    ) -> None:
+        """Offline: labelled now, integrated while the next frame is prepared. Real time: queued
+        (the oldest frame is dropped when the mapper falls behind). Releases the GIL."""
+        ...
+    def snapshot(self) -> Map:
+        """A copy of the map as it is now."""
+        ...
+    def finish(self) -> Map:
+        """Integrates what is queued; the map (shared with the session)."""
+        ...
+    def write_outputs(self, dir: str) -> list[str]:
+        """After finish(): map.smap, exports, mesh, acoustics.json, renders, config.yaml."""
+        ...
+    @property
+    def stats(self) -> Optional[dict[str, Any]]: ...
+    @property
+    def config(self) -> str:
+        """The effective config as YAML."""
+        ...
+    @property
+    def frames(self) -> int: ...
+    @property
+    def labels(self) -> Optional[str]: ...
 
 class Mapper:
     def __init__(

@@ -42,6 +42,7 @@
 #include "sonomap/perception/segmenter.hpp"
 #include "sonomap/pipeline/geometry_mapping.hpp"
 #include "sonomap/pipeline/map_config.hpp"
+#include "sonomap/pipeline/mapping_session.hpp"
 #include "sonomap/pipeline/perception_labeling.hpp"
 #include "sonomap/simulation/acoustic_scene.hpp"
 #include "sonomap/simulation/simulation.hpp"
@@ -570,6 +571,46 @@ py::dict denseCrf(const py::handle& image_obj, const py::handle& probabilities_o
   return segmentationToDict(unwrap(std::move(refined)));
 }
 
+/// A Frame from numpy arrays: depth (H,W) float32 metres, color (H,W,3) uint8 or None, K (3,3)
+/// float64 pinhole, T_world_sensor (4,4) float64 rigid, labels (H,W) uint8 or None. Copies the
+/// images (the frame outlives the call in a session's queue).
+Frame frameFromArrays(const py::handle& depth_obj, const py::handle& color_obj,
+                      const py::handle& K_obj, const py::handle& T_obj,
+                      const py::handle& labels_obj, std::size_t index) {
+  const auto depth = checkedArray<float>(depth_obj, "depth_m", {-1, -1});
+  const auto h = static_cast<int>(depth.shape(0)), w = static_cast<int>(depth.shape(1));
+  const auto K = checkedArray<double>(K_obj, "K", {3, 3});
+  const auto T = checkedArray<double>(T_obj, "T_world_sensor", {4, 4});
+  Frame f;
+  f.index = index;
+  f.source = fmt::format("frame {}", index);
+  f.depth_m = Image<float>(w, h);
+  std::memcpy(f.depth_m.data(), depth.data(), f.depth_m.size() * sizeof(float));
+  if (!color_obj.is_none()) {
+    const auto color = checkedArray<std::uint8_t>(color_obj, "color", {h, w, 3});
+    f.color = Image<Rgb8>(w, h);
+    std::memcpy(f.color.data(), color.data(), f.color.size() * 3);
+  }
+  if (!labels_obj.is_none()) {
+    const auto labels = checkedArray<std::uint8_t>(labels_obj, "labels", {h, w});
+    f.categories = Image<std::uint8_t>(w, h);
+    std::memcpy(f.categories.data(), labels.data(), f.categories.size());
+  }
+  const double* k = K.data();
+  if (k[1] != 0 || k[3] != 0 || k[6] != 0 || k[7] != 0 || k[8] != 1)
+    valueError("K: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]");
+  f.intrinsics = {w, h, k[0], k[4], k[2], k[5]};
+  if (const Status s = f.intrinsics.validate("K"); !s) valueError(s.error().message);
+  Eigen::Matrix4d T_m;
+  const double* t = T.data();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T_m(r, c) = t[4 * r + c];
+  auto pose = rigidTransformFromMatrix(T_m, "T_world_sensor");
+  if (!pose) valueError(pose.error().message);
+  f.T_W_S = *pose;
+  return f;
+}
+
 class Mapper {
  public:
   Mapper(double resolution_m, double max_range_m, double min_depth_m, double max_depth_m,
@@ -609,39 +650,9 @@ class Mapper {
   py::dict addFrame(const py::handle& depth_obj, const py::handle& color_obj,
                     const py::handle& K_obj, const py::handle& T_obj,
                     const py::handle& labels_obj) {
-    const auto depth = checkedArray<float>(depth_obj, "depth_m", {-1, -1});
-    const auto h = static_cast<int>(depth.shape(0)), w = static_cast<int>(depth.shape(1));
-    const auto K = checkedArray<double>(K_obj, "K", {3, 3});
-    const auto T = checkedArray<double>(T_obj, "T_world_sensor", {4, 4});
-    Frame f;
-    f.index = frames_;
-    f.source = fmt::format("frame {}", frames_);
-    f.depth_m = Image<float>(w, h);
-    std::memcpy(f.depth_m.data(), depth.data(), f.depth_m.size() * sizeof(float));
-    if (!color_obj.is_none()) {
-      const auto color = checkedArray<std::uint8_t>(color_obj, "color", {h, w, 3});
-      f.color = Image<Rgb8>(w, h);
-      std::memcpy(f.color.data(), color.data(), f.color.size() * 3);
-    }
-    if (!labels_obj.is_none()) {
-      if (labeler_) valueError("labels: this Mapper labels frames with its network (model=...)");
-      const auto labels = checkedArray<std::uint8_t>(labels_obj, "labels", {h, w});
-      f.categories = Image<std::uint8_t>(w, h);
-      std::memcpy(f.categories.data(), labels.data(), f.categories.size());
-    }
-    const double* k = K.data();
-    if (k[1] != 0 || k[3] != 0 || k[6] != 0 || k[7] != 0 || k[8] != 1)
-      valueError("K: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]");
-    f.intrinsics = {w, h, k[0], k[4], k[2], k[5]};
-    if (const Status s = f.intrinsics.validate("K"); !s) valueError(s.error().message);
-    Eigen::Matrix4d T_m;
-    const double* t = T.data();
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) T_m(r, c) = t[4 * r + c];
-    auto pose = rigidTransformFromMatrix(T_m, "T_world_sensor");
-    if (!pose) valueError(pose.error().message);
-    f.T_W_S = *pose;
-
+    if (!labels_obj.is_none() && labeler_)
+      valueError("labels: this Mapper labels frames with its network (model=...)");
+    const Frame f = frameFromArrays(depth_obj, color_obj, K_obj, T_obj, labels_obj, frames_);
     map::ScanStats s;
     io::CloudStats cloud_stats;
     {
@@ -672,6 +683,107 @@ class Mapper {
   MapPtr map_;
   io::CloudOptions cloud_;
   map::IntegrationOptions integration_;
+  std::size_t frames_ = 0;
+};
+
+/// sonomap.Session: the mapping run of `sonomap map` (pipeline::MappingSession) fed from numpy.
+class Session {
+ public:
+  Session(const py::object& config, const py::kwargs& sections) {
+    const py::object dumps = py::module_::import("json").attr("dumps");
+    pipeline::MapConfig run;
+    if (py::isinstance<py::dict>(config)) {
+      run = unwrap(pipeline::parseMapConfig(py::str(dumps(config)).cast<std::string>(),
+                                            "Session(config={...})"));
+    } else if (!config.is_none()) {
+      run = unwrap(pipeline::loadMapConfig(py::str(config).cast<std::string>()));
+    }
+    if (!sections.empty()) {
+      run = unwrap(pipeline::parseMapConfig(py::str(dumps(sections)).cast<std::string>(),
+                                            "Session(**options)", run));
+    }
+    std::string warning;
+    Expected<std::unique_ptr<pipeline::MappingSession>> created = [&] {
+      py::gil_scoped_release release;  // loading a network takes a while
+      return pipeline::MappingSession::create(run, {}, &warning);
+    }();
+    session_ = unwrap(std::move(created));
+    if (!warning.empty()) {
+      py::module_::import("warnings").attr("warn")("sonomap.Session: " + warning);
+    }
+    config_ = std::move(run);
+  }
+
+  void addFrame(const py::handle& depth_obj, const py::handle& color_obj, const py::handle& K_obj,
+                const py::handle& T_obj, const py::handle& labels_obj) {
+    Frame f = frameFromArrays(depth_obj, color_obj, K_obj, T_obj, labels_obj, frames_);
+    Status added;
+    {
+      // The session's map is its own until finish(): no Python object sees it meanwhile.
+      py::gil_scoped_release release;
+      const std::lock_guard lock(mutex_);
+      added = session_->addFrame(std::move(f));
+    }
+    check(added);
+    ++frames_;
+  }
+
+  MapPtr snapshot() const {
+    py::gil_scoped_release release;
+    return std::make_shared<map::VoxelMap>(session_->snapshot());
+  }
+
+  MapPtr finish() {
+    Expected<pipeline::SessionStats> stats = [&] {
+      py::gil_scoped_release release;
+      const std::lock_guard lock(mutex_);
+      return session_->finish();
+    }();
+    stats_ = unwrap(std::move(stats));
+    // The Map shares the session's map (and keeps the session alive): no copy.
+    return MapPtr(session_, const_cast<map::VoxelMap*>(&session_->map()));
+  }
+
+  py::list writeOutputs(const std::string& dir) const {
+    Expected<pipeline::MapOutputs> outputs = [&] {
+      py::gil_scoped_release release;
+      std::error_code ec;
+      std::filesystem::create_directories(dir, ec);
+      if (ec) return Expected<pipeline::MapOutputs>(makeError("{}: {}", dir, ec.message()));
+      return session_->writeOutputs(dir);
+    }();
+    py::list files;
+    for (const auto& f : unwrap(std::move(outputs)).files) files.append(f);
+    return files;
+  }
+
+  [[nodiscard]] py::object stats() const {
+    if (!stats_) return py::none();
+    const auto& s = *stats_;
+    py::dict d("realtime"_a = s.realtime, "frames_added"_a = s.frames_added,
+               "frames_integrated"_a = s.frames_integrated, "points"_a = s.points,
+               "wall_s"_a = s.wall_s);
+    if (s.realtime) {
+      d["frames_dropped"] = s.live.frames_dropped;
+      d["keyframes_labelled"] = s.live.keyframes_labelled;
+    } else {
+      d["integrate_s"] = s.offline.integrate_s;
+      d["load_s"] = s.offline.load_s;
+    }
+    return d;
+  }
+  [[nodiscard]] std::string config() const { return pipeline::mapConfigToYaml(config_); }
+  [[nodiscard]] std::size_t frames() const { return frames_; }
+  [[nodiscard]] py::object labels() const {
+    if (!session_->labeling()) return py::none();
+    return py::str(session_->labeling()->description());
+  }
+
+ private:
+  std::shared_ptr<pipeline::MappingSession> session_;
+  pipeline::MapConfig config_;
+  std::mutex mutex_;  // one addFrame / finish at a time (Python threads)
+  std::optional<pipeline::SessionStats> stats_;
   std::size_t frames_ = 0;
 };
 
@@ -834,6 +946,33 @@ PYBIND11_MODULE(sonomap, m) {
         "probabilities (9,H,W) float32 of an RGB image (H,W,3) uint8, with densecrf's parameters: "
         "dict(labels, confidence, probabilities) as Segmenter.segment. keep_unknown: a 9-label "
         "CRF that keeps 'unknown'; else its probability is spread over the 8 categories.");
+
+  py::class_<Session>(m, "Session",
+                      "One mapping run of `sonomap map` (config, perception chain, real-time "
+                      "worker, guards) fed with numpy frames.")
+      .def(py::init<const py::object&, const py::kwargs&>(), "config"_a = py::none(),
+           "config: a `sonomap map` YAML file or a dict of its sections; keyword arguments are "
+           "sections too (map={'resolution_m': 0.05}, realtime={'enabled': True}, ...) and win "
+           "over config key by key. With perception on (the default) frames are labelled by the "
+           "network; perception={'enabled': False} maps geometry (and frames' own labels) only.")
+      .def("add_frame", &Session::addFrame, "depth_m"_a, "color"_a, "K"_a, "T_world_sensor"_a,
+           "labels"_a = py::none(),
+           "Adds one frame (depth (H,W) float32 metres, color (H,W,3) uint8, K (3,3) float64, "
+           "T_world_sensor (4,4) float64, labels (H,W) uint8 category ids or None). Offline it "
+           "is labelled and back-projected now and integrated while the next one is prepared; "
+           "in real time it is queued (the oldest frame is dropped when the mapper falls "
+           "behind). The GIL is released meanwhile.")
+      .def("snapshot", &Session::snapshot, "A copy of the map as it is now.")
+      .def("finish", &Session::finish,
+           "Integrates what is queued and returns the map (shared with the session).")
+      .def("write_outputs", &Session::writeOutputs, "dir"_a,
+           "After finish(): writes the run's outputs (map.smap, exports, mesh, acoustics.json, "
+           "renders, config.yaml) into dir as `sonomap map` does; returns the file names.")
+      .def_property_readonly("stats", &Session::stats, "The run's counts after finish(), or None.")
+      .def_property_readonly("config", &Session::config, "The effective config as YAML.")
+      .def_property_readonly("frames", &Session::frames)
+      .def_property_readonly("labels", &Session::labels,
+                             "What labels the frames (as `sonomap map` prints it), or None.");
 
   py::class_<Mapper>(m, "Mapper", "Integrates RGB-D frames into a Map as `sonomap map` does.")
       .def(py::init<double, double, double, double, int, bool, int,

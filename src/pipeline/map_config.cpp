@@ -305,7 +305,8 @@ Status MapConfig::validate() const {
   return {};
 }
 
-Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string& source_name) {
+Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string& source_name,
+                                   const MapConfig& base) {
   YAML::Node root;
   try {
     root = YAML::Load(std::string(yaml_text));
@@ -314,7 +315,7 @@ Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string
   } catch (const YAML::Exception& e) {
     return makeError("{}: invalid YAML: {}", source_name, e.what());
   }
-  MapConfig c;
+  MapConfig c = base;
   if (root.IsNull()) return c;  // an empty file: all defaults
   bool rays_given = false;
   std::optional<bool> legacy_exact_rays;

@@ -107,10 +107,12 @@ struct MapConfig {
   [[nodiscard]] Status validate() const;
 };
 
-/// Parses YAML text. Unknown keys, wrong types and out-of-range values are errors naming
-/// `source_name`, the line and column, and the key.
+/// Parses YAML text (JSON too, its subset) over `base`: keys the text leaves out keep base's
+/// values. Unknown keys, wrong types and out-of-range values are errors naming `source_name`, the
+/// line and column, and the key.
 [[nodiscard]] Expected<MapConfig> parseMapConfig(std::string_view yaml_text,
-                                                 const std::string& source_name);
+                                                 const std::string& source_name,
+                                                 const MapConfig& base = MapConfig{});
 
 /// Reads and parses a YAML file.
 [[nodiscard]] Expected<MapConfig> loadMapConfig(const std::filesystem::path& path);
