@@ -2,6 +2,7 @@
 // room acoustics and the acoustic simulation, over the library's public API. docs/python.md.
 
 #include <dlfcn.h>
+#include <sys/mman.h>
 
 #include <algorithm>
 #include <array>
@@ -17,6 +18,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -144,6 +146,52 @@ py::array_t<T> newArray(std::vector<py::ssize_t> shape) {
   return py::array_t<T>(shape);
 }
 
+/// One memory area shared by the arrays of a large result (the capsule unmaps it once the last
+/// array is gone), mapped up front in huge pages where the kernel offers them: a 1 M-voxel
+/// voxels() result is 62 MB, and faulting it in page by page from two filling threads took about
+/// twice as long as mapping it populated (measured on a 2-core VM).
+class ArrayArena {
+ public:
+  explicit ArrayArena(std::size_t bytes) : bytes_(std::max<std::size_t>(bytes, 1)) {
+    void* p = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    // Hints: kernels without transparent huge pages (or before Linux 5.14) ignore them, and the
+    // pages are then faulted in as the arrays are filled.
+    ::madvise(p, bytes_, MADV_HUGEPAGE);
+    ::madvise(p, bytes_, MADV_POPULATE_WRITE);
+    base_ = static_cast<std::byte*>(p);
+    const std::size_t size = bytes_;
+    owner_ = py::capsule(new std::pair<void*, std::size_t>(p, size), [](void* q) {
+      auto* area = static_cast<std::pair<void*, std::size_t>*>(q);
+      ::munmap(area->first, area->second);
+      delete area;
+    });
+  }
+  /// The next array of `shape`, 64-byte aligned inside the area.
+  template <typename T>
+  py::array_t<T> take(std::vector<py::ssize_t> shape) {
+    std::size_t count = 1;
+    for (const auto d : shape) count *= static_cast<std::size_t>(d);
+    used_ = (used_ + 63) / 64 * 64;
+    T* p = reinterpret_cast<T*>(base_ + used_);
+    used_ += count * sizeof(T);
+    if (used_ > bytes_) throw std::logic_error("ArrayArena: sized too small");
+    return py::array_t<T>(shape, p, owner_);
+  }
+  /// Bytes for arrays of these element counts and sizes, with the alignment padding.
+  static std::size_t bytesFor(std::initializer_list<std::size_t> array_bytes) {
+    std::size_t total = 0;
+    for (const std::size_t b : array_bytes) total += (b + 63) / 64 * 64;
+    return total;
+  }
+
+ private:
+  std::size_t bytes_;
+  std::byte* base_ = nullptr;
+  std::size_t used_ = 0;
+  py::capsule owner_;
+};
+
 // ---------------------------------------------------------------------------------------------
 // Map
 
@@ -160,6 +208,20 @@ py::dict boundsDict(const map::VoxelMap& m) {
   return d;
 }
 
+/// Runs body(first, last) over [0, n) split into contiguous parts, one per hardware thread (one
+/// part for small n). The threads touch no Python object.
+template <typename F>
+void parallelRanges(std::size_t n, F&& body) {
+  const std::size_t threads =
+      n < 1024 ? 1 : std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 8);
+  std::vector<std::thread> workers;
+  for (std::size_t t = 1; t < threads; ++t) {
+    workers.emplace_back([&, t] { body(n * t / threads, n * (t + 1) / threads); });
+  }
+  body(0, n / threads);
+  for (auto& w : workers) w.join();
+}
+
 /// The occupied voxels as numpy arrays (copies), ordered by block key, then x-fastest inside a
 /// block: deterministic for equal maps.
 /// The GIL is held throughout (as in every call that reads or writes a map): Mapper.add_frame
@@ -170,78 +232,98 @@ py::dict voxelArrays(const map::VoxelMap& m) {
       [&](const map::VoxelKey& k, const map::VoxelBlock& b) { blocks.emplace_back(k, &b); });
   std::sort(blocks.begin(), blocks.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  // One scan over each block's packed log-odds (contiguous floats: a free voxel costs a compare)
-  // collects the occupied entries as (block, rank); their voxel index is found afterwards by
-  // selecting the rank-th bit of the observed mask. The map is memory-bound: one pass, not two.
   const float threshold = m.model().threshold;
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> hits;  // (block position, rank)
-  {
-    for (std::size_t bi = 0; bi < blocks.size(); ++bi) {
-      const std::vector<float>& values = blocks[bi].second->log_odds;
-      for (std::size_t r = 0; r < values.size(); ++r) {
-        if (values[r] >= threshold) {
-          hits.emplace_back(static_cast<std::uint32_t>(bi), static_cast<std::uint32_t>(r));
-        }
-      }
+  // Pass 1 counts each block's occupied voxels over its packed log-odds (contiguous floats, a
+  // compare each), so pass 2 knows where each block's rows go and fills blocks in parallel.
+  std::vector<std::size_t> first_row(blocks.size() + 1, 0);
+  parallelRanges(blocks.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t bi = begin; bi < end; ++bi) {
+      std::size_t count = 0;
+      for (const float v : blocks[bi].second->log_odds) count += v >= threshold ? 1 : 0;
+      first_row[bi + 1] = count;
     }
-  }
-  const std::size_t n = hits.size();
+  });
+  for (std::size_t bi = 0; bi < blocks.size(); ++bi) first_row[bi + 1] += first_row[bi];
+  const std::size_t n = first_row.back();
   constexpr int kBins = map::MaterialHistogram::kBins;
   const auto sn = static_cast<py::ssize_t>(n);
-  auto centers = newArray<double>({sn, 3});
-  auto keys = newArray<std::int32_t>({sn, 3});
-  auto log_odds = newArray<float>({sn});
-  auto colors = newArray<std::uint8_t>({sn, 3});
-  auto material = newArray<std::uint8_t>({sn});
-  auto confidence = newArray<float>({sn});
-  auto histograms = newArray<std::uint16_t>({sn, kBins});
-  {
-    double* c = centers.mutable_data();
-    std::int32_t* k = keys.mutable_data();
-    float* lo = log_odds.mutable_data();
-    std::uint8_t* rgb = colors.mutable_data();
-    std::uint8_t* mat = material.mutable_data();
-    float* conf = confidence.mutable_data();
-    std::uint16_t* hist = histograms.mutable_data();
-    const double res = m.resolution_m();
-    for (std::size_t j = 0; j < n; ++j) {
-      const map::VoxelKey& bk = blocks[hits[j].first].first;
-      const map::VoxelBlock* block = blocks[hits[j].first].second;
-      const std::size_t r = hits[j].second;
-      const float l = block->log_odds[r];
-      const auto& words = block->observed.words;
-      int w = 0;
-      std::size_t before = 0;  // set bits in the words before w
-      while (before + static_cast<std::size_t>(std::popcount(words[w])) <= r) {
-        before += static_cast<std::size_t>(std::popcount(words[w]));
-        ++w;
-      }
-      std::uint64_t bits = words[w];
-      for (std::size_t skip = r - before; skip > 0; --skip) bits &= bits - 1;
-      const int i = w * 64 + std::countr_zero(bits);
-      const map::VoxelKey key{
-          bk.x * map::kBlockSize + (i & (map::kBlockSize - 1)),
-          bk.y * map::kBlockSize + ((i >> map::kBlockBits) & (map::kBlockSize - 1)),
-          bk.z * map::kBlockSize + (i >> (2 * map::kBlockBits))};
-      k[3 * j] = key.x;
-      k[3 * j + 1] = key.y;
-      k[3 * j + 2] = key.z;
-      c[3 * j] = (key.x + 0.5) * res;
-      c[3 * j + 1] = (key.y + 0.5) * res;
-      c[3 * j + 2] = (key.z + 0.5) * res;
-      lo[j] = l;
-      const map::VoxelAttributes* a = block->findAttributes(i);
-      const Rgb8 color = a ? a->color() : Rgb8{};
-      rgb[3 * j] = color.r;
-      rgb[3 * j + 1] = color.g;
-      rgb[3 * j + 2] = color.b;
-      mat[j] = a ? a->histogram.material() : kUnknownLabel;
-      conf[j] = a ? a->histogram.confidence() : 0.0f;
-      for (int h = 0; h < kBins; ++h) {
-        hist[kBins * j + static_cast<std::size_t>(h)] = a ? a->histogram.count(h) : 0;
+  ArrayArena arena(
+      ArrayArena::bytesFor({n * 3 * sizeof(double), n * 3 * sizeof(std::int32_t), n * sizeof(float),
+                            n * 3, n, n * sizeof(float), n * kBins * sizeof(std::uint16_t)}));
+  auto centers = arena.take<double>({sn, 3});
+  auto keys = arena.take<std::int32_t>({sn, 3});
+  auto log_odds = arena.take<float>({sn});
+  auto colors = arena.take<std::uint8_t>({sn, 3});
+  auto material = arena.take<std::uint8_t>({sn});
+  auto confidence = arena.take<float>({sn});
+  auto histograms = arena.take<std::uint16_t>({sn, kBins});
+  double* c = centers.mutable_data();
+  std::int32_t* k = keys.mutable_data();
+  float* lo = log_odds.mutable_data();
+  std::uint8_t* rgb = colors.mutable_data();
+  std::uint8_t* mat = material.mutable_data();
+  float* conf = confidence.mutable_data();
+  std::uint16_t* hist = histograms.mutable_data();
+  const double res = m.resolution_m();
+  // Pass 2 walks each block's observed mask and its log-odds in step (the i-th set bit is the
+  // i-th value), and its attribute mask beside it, so no voxel needs a rank or select search.
+  parallelRanges(blocks.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t bi = begin; bi < end; ++bi) {
+      std::size_t j = first_row[bi];
+      if (j == first_row[bi + 1]) continue;
+      const map::VoxelKey& bk = blocks[bi].first;
+      const map::VoxelBlock& block = *blocks[bi].second;
+      std::size_t r = 0;
+      std::size_t attributes_before = 0;  // attribute entries in the words before w
+      for (int w = 0; w < map::kBlockWords; ++w) {
+        std::uint64_t bits = block.observed.words[w];
+        const std::uint64_t with_attributes = block.has_attributes.words[w];
+        // Most words hold free voxels only: a branch-free compare over their values skips them.
+        const auto count = static_cast<std::size_t>(std::popcount(bits));
+        bool any = false;
+        for (std::size_t t = 0; t < count; ++t) any |= block.log_odds[r + t] >= threshold;
+        if (!any) {
+          r += count;
+          bits = 0;
+        }
+        while (bits != 0) {
+          const int bit = std::countr_zero(bits);
+          bits &= bits - 1;
+          const float l = block.log_odds[r++];
+          if (l < threshold) continue;
+          const int i = w * 64 + bit;
+          const map::VoxelKey key{
+              bk.x * map::kBlockSize + (i & (map::kBlockSize - 1)),
+              bk.y * map::kBlockSize + ((i >> map::kBlockBits) & (map::kBlockSize - 1)),
+              bk.z * map::kBlockSize + (i >> (2 * map::kBlockBits))};
+          k[3 * j] = key.x;
+          k[3 * j + 1] = key.y;
+          k[3 * j + 2] = key.z;
+          c[3 * j] = (key.x + 0.5) * res;
+          c[3 * j + 1] = (key.y + 0.5) * res;
+          c[3 * j + 2] = (key.z + 0.5) * res;
+          lo[j] = l;
+          const bool has = ((with_attributes >> bit) & 1u) != 0;
+          const map::VoxelAttributes* a =
+              has ? &block.attributes[attributes_before +
+                                      static_cast<std::size_t>(std::popcount(
+                                          with_attributes & ((std::uint64_t{1} << bit) - 1)))]
+                  : nullptr;
+          const Rgb8 color = a ? a->color() : Rgb8{};
+          rgb[3 * j] = color.r;
+          rgb[3 * j + 1] = color.g;
+          rgb[3 * j + 2] = color.b;
+          mat[j] = a ? a->histogram.material() : kUnknownLabel;
+          conf[j] = a ? a->histogram.confidence() : 0.0f;
+          for (int h = 0; h < kBins; ++h) {
+            hist[kBins * j + static_cast<std::size_t>(h)] = a ? a->histogram.count(h) : 0;
+          }
+          ++j;
+        }
+        attributes_before += static_cast<std::size_t>(std::popcount(with_attributes));
       }
     }
-  }
+  });
   py::dict d;
   d["centers"] = centers;
   d["keys"] = keys;

@@ -77,6 +77,9 @@ def test_voxel_arrays(cli_map_path):
     res = m.resolution_m
     assert np.allclose(v["centers"], (v["keys"] + 0.5) * res)
     assert len({tuple(k) for k in v["keys"]}) == n  # distinct
+    # Each row is the voxel at its center: the point queries (another code path) agree on all.
+    assert np.allclose(m.occupancy_at(v["centers"]), 1 / (1 + np.exp(-v["log_odds"].astype(np.float64))), atol=1e-6)
+    assert np.array_equal(m.material_at(v["centers"]), v["material"])
     assert np.all(v["log_odds"] > 0)  # occupied: above the 0.5 threshold
     # Material: arg-max of the known bins (lowest id on ties), 255 without known observations.
     known = v["histograms"][:, :8]

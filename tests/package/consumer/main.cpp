@@ -5,9 +5,11 @@
 
 #include "sonomap/acoustics/material_database.hpp"
 #include "sonomap/core/data_dir.hpp"
+#include "sonomap/io/frame_source.hpp"
 #include "sonomap/map/voxel_map.hpp"
 #include "sonomap/perception/label_mapping.hpp"
 #include "sonomap/pipeline/map_config.hpp"
+#include "sonomap/pipeline/mapping_session.hpp"
 
 namespace {
 int fail(const char* what) {
@@ -52,7 +54,36 @@ int main() {
 
   std::size_t occupied = 0;
   map.forEachOccupied([&](const map::VoxelView&) { ++occupied; });
-  std::printf("consumer ok: data %s, %zu occupied voxels, %zu materials\n", dataDir().c_str(),
-              occupied, database->materials().size());
+
+  // Frames in, material map out: a mapping session over three frames of the synthetic office
+  // (ground-truth labels, no network), as a robot program would feed its camera's frames.
+  auto source = io::openDataset("synthetic:office:3");
+  if (!source) return fail(source.error().message.c_str());
+  pipeline::MapConfig run = *config;
+  run.perception.enabled = false;
+  auto session = pipeline::MappingSession::create(run);
+  if (!session) return fail(session.error().message.c_str());
+  for (std::size_t p = 0; p < (*source)->size(); ++p) {
+    auto frame = (*source)->read(p);
+    if (!frame) return fail(frame.error().message.c_str());
+    if (const Status s = (*session)->addFrame(std::move(*frame)); !s) {
+      return fail(s.error().message.c_str());
+    }
+  }
+  const auto stats = (*session)->finish();
+  if (!stats) return fail(stats.error().message.c_str());
+  std::size_t session_occupied = 0, with_material = 0;
+  (*session)->map().forEachOccupied([&](const map::VoxelView& v) {
+    ++session_occupied;
+    if (v.material() != kUnknownLabel) ++with_material;
+  });
+  if (stats->frames_integrated != 3 || with_material * 2 < session_occupied) {
+    return fail("session: frames not integrated or voxels without material");
+  }
+  std::printf(
+      "consumer ok: data %s, %zu occupied voxels, %zu materials; session: %zu frames, %zu "
+      "occupied voxels\n",
+      dataDir().c_str(), occupied, database->materials().size(), stats->frames_integrated,
+      session_occupied);
   return 0;
 }
