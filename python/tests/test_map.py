@@ -141,6 +141,15 @@ def test_arrays_outlive_the_map(cli_map_path):
     assert v["centers"].shape == (n, 3)
     assert np.array_equal(v["centers"][:10], first)
     del garbage
+    # The seven arrays share one memory area (one allocation, one owner), writeable, and each
+    # keeps it alive on its own.
+    assert all(a.flags["WRITEABLE"] and a.flags["OWNDATA"] is False for a in v.values())
+    assert len({id(a.base) for a in v.values()}) == 1
+    material = v["material"]
+    del v
+    gc.collect()
+    material[:] = 3
+    assert np.all(material == 3)
 
     mapper = sonomap.Mapper()
     f = sonomap.open_dataset("synthetic:office:1")[0]
