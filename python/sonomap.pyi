@@ -96,6 +96,26 @@ def simulate(
     assignment: Optional[str] = None,
 ) -> dict[str, Any]: ...
 
+def trace(
+    map: Map,
+    origin: npt.ArrayLike,
+    direction: npt.ArrayLike,
+    bounces: int = 3,
+    max_distance_m: float = 100.0,
+    air_absorption: bool = True,
+    temperature_c: float = 20.0,
+    humidity_percent: float = 50.0,
+    pressure_kpa: float = 101.325,
+    envelope: bool = True,
+    scattering: float = 0.1,
+    unknown_material: str = "",
+    materials: Optional[str] = None,
+    assignment: Optional[str] = None,
+) -> list[dict[str, Any]]:
+    """The reflection path of `sonomap trace --json`: direction is a (3,) vector or
+    (azimuth_deg, elevation_deg)."""
+    ...
+
 class Frame(TypedDict):
     index: int
     timestamp_s: float

@@ -26,6 +26,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "sonomap/acoustics/air_absorption.hpp"
 #include "sonomap/acoustics/material_database.hpp"
 #include "sonomap/acoustics/room_acoustics.hpp"
 #include "sonomap/core/data_dir.hpp"
@@ -47,6 +48,7 @@
 #include "sonomap/pipeline/mapping_session.hpp"
 #include "sonomap/pipeline/perception_labeling.hpp"
 #include "sonomap/simulation/acoustic_scene.hpp"
+#include "sonomap/simulation/reflection_path.hpp"
 #include "sonomap/simulation/simulation.hpp"
 
 namespace py = pybind11;
@@ -486,6 +488,71 @@ py::object simulate(const MapPtr& m, const py::handle& sources_obj, const py::ha
   d["impulse_responses"] = ir_list;
   d["sample_rate_hz"] = o.sample_rate_hz;
   return d;
+}
+
+/// sonomap.trace: the segments of `sonomap trace --json`, on a map.
+py::list traceReflections(const MapPtr& m, const py::handle& origin_obj,
+                          const py::handle& direction_obj, int bounces, double max_distance_m,
+                          bool air_absorption, double temperature_c, double humidity_percent,
+                          double pressure_kpa, bool envelope, double scattering,
+                          const std::string& unknown_material,
+                          const std::optional<std::string>& materials,
+                          const std::optional<std::string>& assignment) {
+  if (!m) throw py::type_error("map: expected a sonomap.Map");
+  const auto origin = pointsArg(origin_obj, "origin");
+  if (origin.size() != 1 || !origin[0].allFinite())
+    valueError("origin: expected one finite (3,) position");
+  const auto d = py::array_t<double, py::array::forcecast>::ensure(direction_obj);
+  if (!d || d.ndim() != 1 || (d.shape(0) != 2 && d.shape(0) != 3))
+    valueError("direction: expected a (3,) vector or (azimuth_deg, elevation_deg)");
+  Eigen::Vector3d direction;
+  if (d.shape(0) == 2) {
+    if (!std::isfinite(d.at(0)) || !(d.at(1) >= -90.0 && d.at(1) <= 90.0))
+      valueError("direction: azimuth must be finite and elevation in [-90, 90] degrees");
+    direction = simulation::directionFromAzimuthElevation(d.at(0), d.at(1));
+  } else {
+    direction = Eigen::Vector3d(d.at(0), d.at(1), d.at(2));
+  }
+  if (bounces < 0 || bounces > 1000) valueError("bounces: must be in [0, 1000]");
+  if (!(scattering >= 0 && scattering <= 1)) valueError("scattering: must be in [0, 1]");
+  simulation::ReflectionPathOptions o;
+  o.max_bounces = bounces;
+  o.max_distance_m = max_distance_m;
+  if (air_absorption) {
+    const acoustics::AtmosphereOptions atmosphere{temperature_c, humidity_percent, pressure_kpa};
+    check(atmosphere.validate());
+    for (int b = 0; b < simulation::kNumAnalysisBands; ++b)
+      o.air_attenuation_per_m[b] =
+          acoustics::airEnergyAttenuation_per_m(acoustics::kAnalysisBands_hz[b], atmosphere);
+  }
+  const auto [db, as] = loadMaterials(materials, assignment, *m);
+  simulation::SceneOptions so;
+  so.default_scattering = scattering;
+  so.unknown_material = unknown_material;
+  so.envelope.enabled = envelope;
+  auto scene = simulation::AcousticScene::build(*m, db, as, so);
+  if (!scene) throw LibraryError(scene.error().message);
+  auto path = simulation::traceReflectionPath(*scene, origin[0], direction, o);
+  if (!path) throw LibraryError(path.error().message);
+  const auto vec = [](const Eigen::Vector3d& v) {
+    auto a = newArray<double>({3});
+    std::copy(v.data(), v.data() + 3, a.mutable_data());
+    return a;
+  };
+  py::list segments;
+  for (const auto& seg : *path) {
+    py::dict j("start"_a = vec(seg.start_W), "end"_a = vec(seg.end_W), "length_m"_a = seg.length_m,
+               "distance_m"_a = seg.distance_m, "reflects"_a = seg.reflects,
+               "escaped"_a = seg.escaped,
+               "energy"_a = std::vector<double>(seg.energy.begin(), seg.energy.end()));
+    if (seg.reflects) {
+      j["material"] = scene->materials()[seg.material].name;
+      j["plane"] = seg.plane;
+      j["normal"] = vec(seg.normal);
+    }
+    segments.append(j);
+  }
+  return segments;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -982,6 +1049,16 @@ PYBIND11_MODULE(sonomap, m) {
       "Image sources + ray tracing between every source and receiver ((N,3) positions, metres). "
       "Returns the `sonomap simulate --json` dict plus impulse_responses (list of float32 arrays, "
       "source-major) and sample_rate_hz.");
+
+  m.def("trace", &traceReflections, "map"_a, "origin"_a, "direction"_a, "bounces"_a = 3,
+        "max_distance_m"_a = 100.0, "air_absorption"_a = true, "temperature_c"_a = 20.0,
+        "humidity_percent"_a = 50.0, "pressure_kpa"_a = 101.325, "envelope"_a = true,
+        "scattering"_a = 0.1, "unknown_material"_a = "", "materials"_a = py::none(),
+        "assignment"_a = py::none(),
+        "An acoustic ray from a microphone at origin along direction ((3,) vector, or "
+        "(azimuth_deg, elevation_deg)), reflected specularly up to `bounces` times: the "
+        "segments of `sonomap trace --json` (start, end, length_m, distance_m, reflects, "
+        "escaped, energy per band, and material, plane, normal where it reflects).");
 
   py::class_<Dataset>(m, "Dataset", "A random-access sequence of RGB-D frames.")
       .def("__len__", [](const Dataset& d) { return d.source->size(); })

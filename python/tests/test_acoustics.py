@@ -56,3 +56,32 @@ def test_simulate_errors(cli_map_path):
         sonomap.simulate(m, [1e3, 1e3, 1e3], [0, 0, 1], rays=100, order=0, duration_s=0.1)
     with pytest.raises(ValueError):
         sonomap.simulate(m, [np.nan, 0, 0], [0, 0, 1], rays=100)
+
+
+def test_trace_equals_cli(cli, cli_map_path):
+    """sonomap.trace: the reflection path of `sonomap trace --json`, segment for segment."""
+    m = sonomap.load_map(str(cli_map_path))
+    origin = sonomap.open_dataset(DATASET)[0]["pose"][:3, 3]
+    path = sonomap.trace(m, origin, (30.0, -10.0), bounces=4)
+    assert 1 <= len(path) <= 5
+    assert np.allclose(path[0]["start"], origin)
+    assert path[0]["reflects"] and path[0]["material"]
+    for a, b in zip(path, path[1:]):
+        assert np.allclose(a["end"], b["start"])  # a path, segment after segment
+        assert all(eb <= ea + 1e-12 for ea, eb in zip(a["energy"], b["energy"]))  # energy only falls
+    cli_json = json.loads(run_cli(cli, "trace", str(cli_map_path), "--json", "--bounces", "4",
+                                  "--from", ",".join(map(repr, origin.tolist())),
+                                  "--direction", "30,-10"))
+    assert len(cli_json["segments"]) == len(path)
+    for ours, theirs in zip(path, cli_json["segments"]):
+        assert {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in ours.items()} == theirs
+    # The same direction as a vector gives the same path.
+    az, el = np.radians(30.0), np.radians(-10.0)
+    vector = [np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)]
+    assert np.allclose(sonomap.trace(m, origin, vector, bounces=4)[-1]["end"], path[-1]["end"])
+    with pytest.raises(ValueError, match="direction"):
+        sonomap.trace(m, origin, (30.0, 95.0))
+    with pytest.raises(ValueError, match="origin"):
+        sonomap.trace(m, [np.nan, 0, 0], (0.0, 0.0))
+    with pytest.raises(sonomap.Error):
+        sonomap.trace(m, [1e3, 1e3, 1e3], (0.0, 0.0))
