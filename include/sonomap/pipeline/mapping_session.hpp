@@ -73,7 +73,7 @@ struct SessionSetup {
   /// Checkpoints (config.checkpoint.every_frames) and frame figures (config.output.render_frames)
   /// go here; empty: neither.
   std::filesystem::path output_dir;
-  std::string dataset;  ///< recorded in checkpoints, checked on resume
+  std::string dataset;  ///< recorded in checkpoints (`sonomap map --resume` compares it)
   /// A resumed run: the checkpoint's map, and the position of the frame that comes next.
   std::optional<map::VoxelMap> resume_map;
   std::size_t first_position = 0;
@@ -144,7 +144,7 @@ class MappingSession {
   std::shared_ptr<PerceptionLabeling> labeling_;  // keeps the labeler's chain alive
   std::optional<MapConfig> config_;               // set by create(): outputs, config.yaml
   mutable std::mutex map_mutex_;                  // held while the map changes
-  mutable std::mutex state_mutex_;                // failure_, finished_
+  mutable std::mutex state_mutex_;                // failure_
   std::optional<Error> failure_;
   std::optional<Expected<SessionStats>> result_;
   std::size_t added_ = 0;
