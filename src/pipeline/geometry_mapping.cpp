@@ -4,6 +4,7 @@
 #include <chrono>
 #include <optional>
 
+#include "session_options_of.hpp"
 #include "sonomap/pipeline/mapping_session.hpp"
 
 namespace sonomap::pipeline {
@@ -115,17 +116,7 @@ Expected<GeometryMappingStats> mapGeometry(const io::FrameSource& source, map::V
   auto range = clipRange(options.frames, source.size());
   if (!range) return range.error();
   const auto wall_start = std::chrono::steady_clock::now();
-  SessionOptions session_options;
-  session_options.cloud = options.cloud;
-  session_options.integration = options.integration;
-  session_options.labeler = options.labeler;
-  session_options.guard = options.guard;
-  session_options.after_frame = options.after_frame;
-  session_options.after_frame_every = options.after_frame_every;
-  session_options.first_position = range->first;
-  session_options.progress = progress;
-  session_options.frames_expected = range->last - range->first;
-  MappingSession session(std::move(map), std::move(session_options));
+  MappingSession session(std::move(map), sessionOptionsOf(options, *range, progress));
   double read_s = 0.0;
   const Status fed = replay(source, *range, session, 0.0, &read_s);
   auto stats = session.finish();

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <thread>
 
+#include "session_options_of.hpp"
 #include "sonomap/pipeline/mapping_session.hpp"
 
 namespace sonomap::pipeline {
@@ -49,16 +50,7 @@ Expected<RealtimeStats> mapRealtime(const io::FrameSource& source, map::VoxelMap
   }
 
   const bool paced = options.sensor_rate_hz > 0.0;
-  SessionOptions session_options;
-  session_options.cloud = options.cloud;
-  session_options.integration = options.integration;
-  session_options.labeler = options.labeler;
-  session_options.guard = options.guard;
-  session_options.after_frame = options.after_frame;
-  session_options.after_frame_every = options.after_frame_every;
-  session_options.first_position = range->first;
-  session_options.progress = progress;
-  session_options.frames_expected = total;
+  SessionOptions session_options = sessionOptionsOf(options, *range, progress);
   session_options.realtime = true;
   session_options.keyframes = options.keyframes;
   session_options.queue_capacity = options.queue_capacity;

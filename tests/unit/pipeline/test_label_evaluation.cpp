@@ -8,6 +8,7 @@
 #include "sonomap/io/synthetic_scene.hpp"
 #include "sonomap/pipeline/geometry_mapping.hpp"
 #include "sonomap/pipeline/label_evaluation.hpp"
+#include "support/small_office.hpp"
 
 namespace sonomap::pipeline {
 namespace {
@@ -109,20 +110,9 @@ TEST(CompareMaterials, CountsChangedAndOneSidedVoxels) {
   EXPECT_FALSE(compareMaterials(before, map::VoxelMap(coarse)));
 }
 
-io::SyntheticSource smallOffice(std::size_t frames) {
-  io::SyntheticScene scene = io::makeOfficeScene();
-  auto path = io::makeRobotPath(scene, frames);
-  io::SyntheticSourceOptions options;
-  options.width_px = 160;
-  options.height_px = 120;
-  options.fx_px = 131.25;
-  options.fy_px = 131.25;
-  return io::SyntheticSource(std::move(scene), std::move(path), options);
-}
-
 /// Maps `frames` of the office with `labeler` and scores the voxels against the ground truth.
 ConfusionMatrix scoreOffice(const CloudLabeler& labeler, std::size_t frames) {
-  const io::SyntheticSource source = smallOffice(frames);
+  const io::SyntheticSource source = test::smallOfficeSource(frames);
   map::MapOptions mo;
   mo.resolution_m = 0.1;
   map::VoxelMap m(mo);

@@ -8,22 +8,12 @@
 #include "sonomap/map/map_file.hpp"
 #include "sonomap/pipeline/checkpoint.hpp"
 #include "sonomap/pipeline/mapping_session.hpp"
+#include "support/small_office.hpp"
 
 namespace sonomap::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-
-io::SyntheticSource officeSource(std::size_t frames) {
-  io::SyntheticScene scene = io::makeOfficeScene();
-  auto path = io::makeRobotPath(scene, frames);
-  io::SyntheticSourceOptions options;
-  options.width_px = 160;
-  options.height_px = 120;
-  options.fx_px = 131.25;
-  options.fy_px = 131.25;
-  return io::SyntheticSource(std::move(scene), std::move(path), options);
-}
 
 map::MapOptions mapOptions() {
   map::MapOptions o;
@@ -67,7 +57,7 @@ struct TempDir {
 };
 
 TEST(MappingSession, OfflineFramesPushedOneByOneEqualTheSequentialMap) {
-  const auto source = officeSource(8);
+  const auto source = test::smallOfficeSource(8);
   SessionOptions options = sessionOptions();
   std::size_t progress_calls = 0;
   std::size_t last_done = 0;
@@ -101,7 +91,7 @@ TEST(MappingSession, OfflineFramesPushedOneByOneEqualTheSequentialMap) {
 }
 
 TEST(MappingSession, SnapshotsCopyTheMapBetweenIntegrations) {
-  const auto source = officeSource(6);
+  const auto source = test::smallOfficeSource(6);
   MappingSession session(map::VoxelMap(mapOptions()), sessionOptions());
   EXPECT_EQ(session.snapshot().stats().observed_voxels, 0u);
   std::vector<std::size_t> observed;
@@ -120,7 +110,7 @@ TEST(MappingSession, SnapshotsCopyTheMapBetweenIntegrations) {
 }
 
 TEST(MappingSession, FirstErrorStopsTheRunAndKeepsTheFramesBeforeIt) {
-  const auto source = officeSource(4);
+  const auto source = test::smallOfficeSource(4);
   SessionOptions options = sessionOptions();
   MappingSession session(map::VoxelMap(mapOptions()), options);
   ASSERT_TRUE(session.addFrame(frameAt(source, 0)));
@@ -146,7 +136,7 @@ TEST(MappingSession, FirstErrorStopsTheRunAndKeepsTheFramesBeforeIt) {
 }
 
 TEST(MappingSession, RealtimeWithoutDropsEqualsOfflineGeometry) {
-  const auto source = officeSource(10);
+  const auto source = test::smallOfficeSource(10);
   SessionOptions options;
   options.cloud.max_depth_m = 10.0;
   options.realtime = true;
@@ -165,7 +155,7 @@ TEST(MappingSession, RealtimeWithoutDropsEqualsOfflineGeometry) {
 }
 
 TEST(MappingSession, FromConfigCheckpointsAndWritesTheRunsOutputs) {
-  const auto source = officeSource(6);
+  const auto source = test::smallOfficeSource(6);
   const TempDir dir;
   MapConfig config;
   config.map.resolution_m = 0.1;

@@ -8,20 +8,10 @@
 #include "sonomap/io/synthetic_scene.hpp"
 #include "sonomap/map/map_file.hpp"
 #include "sonomap/pipeline/realtime_mapping.hpp"
+#include "support/small_office.hpp"
 
 namespace sonomap::pipeline {
 namespace {
-
-io::SyntheticSource officeSource(std::size_t frames) {
-  io::SyntheticScene scene = io::makeOfficeScene();
-  auto path = io::makeRobotPath(scene, frames);
-  io::SyntheticSourceOptions options;
-  options.width_px = 160;
-  options.height_px = 120;
-  options.fx_px = 131.25;
-  options.fy_px = 131.25;
-  return io::SyntheticSource(std::move(scene), std::move(path), options);
-}
 
 map::MapOptions mapOptions() {
   map::MapOptions o;
@@ -66,7 +56,7 @@ TEST(KeyframeSelector, ZeroIntervalUsesThePoseRuleOnly) {
 // As fast as possible (no drops), the real-time map equals geometry of every frame plus the
 // labels of exactly the keyframes it chose, added to those frames' own points.
 TEST(RealtimeMapping, EqualsGeometryPlusKeyframeLabels) {
-  const auto source = officeSource(24);
+  const auto source = test::smallOfficeSource(24);
   RealtimeOptions options;
   options.cloud.max_depth_m = 10.0;
   options.sensor_rate_hz = 0.0;
@@ -110,7 +100,7 @@ TEST(RealtimeMapping, EqualsGeometryPlusKeyframeLabels) {
 }
 
 TEST(RealtimeMapping, WithoutLabelerFramesKeepTheirOwnCategories) {
-  const auto source = officeSource(6);
+  const auto source = test::smallOfficeSource(6);
   RealtimeOptions options;
   options.cloud.max_depth_m = 10.0;
   options.sensor_rate_hz = 0.0;
@@ -128,7 +118,7 @@ TEST(RealtimeMapping, WithoutLabelerFramesKeepTheirOwnCategories) {
 
 // A live sensor does not wait: when the mapper is slower, the queue drops the oldest frames.
 TEST(RealtimeMapping, SlowMapperDropsFramesFromTheBoundedQueue) {
-  const auto source = officeSource(30);
+  const auto source = test::smallOfficeSource(30);
   RealtimeOptions options;
   options.cloud.max_depth_m = 10.0;
   options.sensor_rate_hz = 1000.0;
@@ -148,7 +138,7 @@ TEST(RealtimeMapping, SlowMapperDropsFramesFromTheBoundedQueue) {
 }
 
 TEST(RealtimeMapping, LabelerErrorStopsTheRun) {
-  const auto source = officeSource(8);
+  const auto source = test::smallOfficeSource(8);
   RealtimeOptions options;
   options.sensor_rate_hz = 0.0;
   options.labeler = [](const Frame& frame, PointCloud&) -> Status {
@@ -161,7 +151,7 @@ TEST(RealtimeMapping, LabelerErrorStopsTheRun) {
 }
 
 TEST(GeometryMapping, OfflineIsDeterministicAcrossRunsAndThreads) {
-  const auto source = officeSource(10);
+  const auto source = test::smallOfficeSource(10);
   GeometryMappingOptions options;
   options.cloud.max_depth_m = 10.0;
   options.integration.ray_subsampling = map::RaySubsampling::kPerEndpointOctant;
@@ -177,7 +167,7 @@ TEST(GeometryMapping, OfflineIsDeterministicAcrossRunsAndThreads) {
 }
 
 TEST(GeometryMapping, AfterFrameCallbackEveryNFramesWithNextPosition) {
-  const auto source = officeSource(10);
+  const auto source = test::smallOfficeSource(10);
   GeometryMappingOptions options;
   options.frames = {2, 9};
   options.after_frame_every = 3;
@@ -192,7 +182,7 @@ TEST(GeometryMapping, AfterFrameCallbackEveryNFramesWithNextPosition) {
 }
 
 TEST(GeometryMapping, ResumingFromAnIntermediateMapIsBitIdentical) {
-  const auto source = officeSource(12);
+  const auto source = test::smallOfficeSource(12);
   GeometryMappingOptions options;
   options.cloud.max_depth_m = 10.0;
   map::VoxelMap whole(mapOptions());
@@ -216,7 +206,7 @@ TEST(GeometryMapping, ResumingFromAnIntermediateMapIsBitIdentical) {
 }
 
 TEST(MapGuard, ExtentStopsAtTheFirstPointOutside) {
-  const auto source = officeSource(3);
+  const auto source = test::smallOfficeSource(3);
   GeometryMappingOptions options;
   options.cloud.max_depth_m = 10.0;
   options.guard.extent_W = Eigen::AlignedBox3d(Eigen::Vector3d(2, 2, -1), Eigen::Vector3d(7, 5, 3));
@@ -243,7 +233,7 @@ TEST(MapGuard, ExtentStopsAtTheFirstPointOutside) {
 }
 
 TEST(MapGuard, MemoryLimitStopsWithTheSizes) {
-  const auto source = officeSource(3);
+  const auto source = test::smallOfficeSource(3);
   GeometryMappingOptions options;
   options.cloud.max_depth_m = 10.0;
   options.guard.max_memory_bytes = 16 * 1024;
