@@ -434,6 +434,21 @@ py::object roomAcoustics(const map::VoxelMap& m, double temperature_c, double hu
   return jsonLoads(json);
 }
 
+/// The acoustic scene of `sonomap simulate` / `trace` on a map: its materials, the scattering
+/// default and the envelope of an open scan.
+Expected<simulation::AcousticScene> buildScene(const map::VoxelMap& m,
+                                               const std::optional<std::string>& materials,
+                                               const std::optional<std::string>& assignment,
+                                               double scattering,
+                                               const std::string& unknown_material, bool envelope) {
+  const auto [db, as] = loadMaterials(materials, assignment, m);
+  simulation::SceneOptions so;
+  so.default_scattering = scattering;
+  so.unknown_material = unknown_material;
+  so.envelope.enabled = envelope;
+  return simulation::AcousticScene::build(m, db, as, so);
+}
+
 py::object simulate(const MapPtr& m, const py::handle& sources_obj, const py::handle& receivers_obj,
                     std::size_t rays, int order, double duration_s, std::uint64_t seed, int threads,
                     double temperature_c, double humidity_percent, double pressure_kpa,
@@ -460,15 +475,10 @@ py::object simulate(const MapPtr& m, const py::handle& sources_obj, const py::ha
   o.air_absorption = air_absorption;
   o.impulse_responses = impulse_responses;
   check(o.validate());
-  const auto [db, as] = loadMaterials(materials, assignment, *m);
-  simulation::SceneOptions so;
-  so.default_scattering = scattering;
-  so.unknown_material = unknown_material;
-  so.envelope.enabled = envelope;
   std::string json;
   std::vector<std::vector<float>> irs;
   {
-    auto scene = simulation::AcousticScene::build(*m, db, as, so);
+    auto scene = buildScene(*m, materials, assignment, scattering, unknown_material, envelope);
     Expected<simulation::SimulationResult> result =
         scene ? simulation::simulate(*scene, sources, receivers, o)
               : Expected<simulation::SimulationResult>(scene.error());
@@ -521,16 +531,9 @@ py::list traceReflections(const MapPtr& m, const py::handle& origin_obj,
   if (air_absorption) {
     const acoustics::AtmosphereOptions atmosphere{temperature_c, humidity_percent, pressure_kpa};
     check(atmosphere.validate());
-    for (int b = 0; b < simulation::kNumAnalysisBands; ++b)
-      o.air_attenuation_per_m[b] =
-          acoustics::airEnergyAttenuation_per_m(acoustics::kAnalysisBands_hz[b], atmosphere);
+    o.air_attenuation_per_m = acoustics::airEnergyAttenuationBands_per_m(atmosphere);
   }
-  const auto [db, as] = loadMaterials(materials, assignment, *m);
-  simulation::SceneOptions so;
-  so.default_scattering = scattering;
-  so.unknown_material = unknown_material;
-  so.envelope.enabled = envelope;
-  auto scene = simulation::AcousticScene::build(*m, db, as, so);
+  auto scene = buildScene(*m, materials, assignment, scattering, unknown_material, envelope);
   if (!scene) throw LibraryError(scene.error().message);
   auto path = simulation::traceReflectionPath(*scene, origin[0], direction, o);
   if (!path) throw LibraryError(path.error().message);

@@ -288,9 +288,7 @@ void runTrace(const TraceArgs& args) {
   const acoustics::AtmosphereOptions atmosphere = args.air.atmosphere();
   if (!args.air.no_air) {
     orFail(atmosphere.validate());
-    for (int b = 0; b < simulation::kNumAnalysisBands; ++b)
-      o.air_attenuation_per_m[b] =
-          acoustics::airEnergyAttenuation_per_m(acoustics::kAnalysisBands_hz[b], atmosphere);
+    o.air_attenuation_per_m = acoustics::airEnergyAttenuationBands_per_m(atmosphere);
   }
   const LoadedScene loaded = loadScene(args.scene);
   const auto path = orFail(simulation::traceReflectionPath(

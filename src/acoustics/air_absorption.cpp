@@ -46,6 +46,14 @@ double airEnergyAttenuation_per_m(double frequency_hz, const AtmosphereOptions& 
   return airAttenuation_dB_per_m(frequency_hz, atmosphere) / (10.0 * std::log10(std::exp(1.0)));
 }
 
+BandValues airEnergyAttenuationBands_per_m(const AtmosphereOptions& atmosphere) {
+  BandValues m{};
+  for (int b = 0; b < kNumAnalysisBands; ++b) {
+    m[b] = airEnergyAttenuation_per_m(kAnalysisBands_hz[b], atmosphere);
+  }
+  return m;
+}
+
 double speedOfSound_m_s(double temperature_c) {
   return 331.3 * std::sqrt(1.0 + temperature_c / 273.15);
 }

@@ -63,12 +63,9 @@ Expected<SimulationResult> simulate(const AcousticScene& scene,
   result.speed_of_sound_m_s = options.speed_of_sound_m_s > 0
                                   ? options.speed_of_sound_m_s
                                   : acoustics::speedOfSound_m_s(options.atmosphere.temperature_c);
-  for (int b = 0; b < kNumAnalysisBands; ++b) {
-    result.air_attenuation_per_m[b] = options.air_absorption
-                                          ? acoustics::airEnergyAttenuation_per_m(
-                                                acoustics::kAnalysisBands_hz[b], options.atmosphere)
-                                          : 0.0;
-  }
+  result.air_attenuation_per_m =
+      options.air_absorption ? acoustics::airEnergyAttenuationBands_per_m(options.atmosphere)
+                             : BandValues{};
   RayTracingOptions ray_options = options.rays;
   ray_options.speed_of_sound_m_s = result.speed_of_sound_m_s;
   ray_options.air_attenuation_per_m = result.air_attenuation_per_m;

@@ -2,6 +2,7 @@
 // Sound absorption by the atmosphere, ISO 9613-1:1993 (pure-tone attenuation coefficient,
 // Eq. (3)-(5) and Annex B for the saturation vapour pressure).
 
+#include "sonomap/acoustics/material_database.hpp"
 #include "sonomap/core/error.hpp"
 
 namespace sonomap::acoustics {
@@ -24,6 +25,9 @@ struct AtmosphereOptions {
 /// Sabine / Eyring air term 4 m V: m = alpha / (10 log10 e) = alpha / 4.343.
 [[nodiscard]] double airEnergyAttenuation_per_m(double frequency_hz,
                                                 const AtmosphereOptions& atmosphere);
+
+/// airEnergyAttenuation_per_m at each analysis band (kAnalysisBands_hz).
+[[nodiscard]] BandValues airEnergyAttenuationBands_per_m(const AtmosphereOptions& atmosphere);
 
 /// Speed of sound in dry air, c = 331.3 sqrt(1 + T / 273.15) m/s (343.2 m/s at 20 C).
 [[nodiscard]] double speedOfSound_m_s(double temperature_c);
