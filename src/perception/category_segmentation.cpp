@@ -111,19 +111,22 @@ namespace {
 /// x = (u + 0.5) content_w / width - 0.5 (centers aligned, as cv::resize), which a stride-s
 /// output holds at x / s; beyond the last output pixel the edge value repeats, as in TFLite.
 void resizeStrided(const CategorySegmentation& network, int content_width_px, int content_height_px,
-                   int stride, CategorySegmentation& s) {
+                   int stride, bool half_pixel, CategorySegmentation& s) {
   const int w = s.width_px;
   const int h = s.height_px;
   cv::Mat map_x(h, w, CV_32F);
   cv::Mat map_y(h, w, CV_32F);
   const double sx = static_cast<double>(content_width_px) / w;
   const double sy = static_cast<double>(content_height_px) / h;
+  // Input pixel centre c (in input pixels) is output coordinate c / stride, or
+  // (c + 0.5) / stride - 0.5 for half-pixel outputs.
+  const double shift = half_pixel ? 0.5 / stride - 0.5 : 0.0;
   for (int v = 0; v < h; ++v) {
-    const auto y = static_cast<float>(std::max(0.0, ((v + 0.5) * sy - 0.5) / stride));
+    const auto y = static_cast<float>(std::max(0.0, ((v + 0.5) * sy - 0.5) / stride + shift));
     auto* mx = map_x.ptr<float>(v);
     auto* my = map_y.ptr<float>(v);
     for (int u = 0; u < w; ++u) {
-      mx[u] = static_cast<float>(std::max(0.0, ((u + 0.5) * sx - 0.5) / stride));
+      mx[u] = static_cast<float>(std::max(0.0, ((u + 0.5) * sx - 0.5) / stride + shift));
       my[u] = y;
     }
   }
@@ -139,10 +142,11 @@ void resizeStrided(const CategorySegmentation& network, int content_width_px, in
 }  // namespace
 
 CategorySegmentation resizeToImage(const CategorySegmentation& network, int content_width_px,
-                                   int content_height_px, int width_px, int height_px, int stride) {
+                                   int content_height_px, int width_px, int height_px, int stride,
+                                   bool half_pixel) {
   CategorySegmentation s = emptySegmentation(width_px, height_px);
   if (stride > 1) {
-    resizeStrided(network, content_width_px, content_height_px, stride, s);
+    resizeStrided(network, content_width_px, content_height_px, stride, half_pixel, s);
     updateLabelsFromProbabilities(s);
     return s;
   }
@@ -178,7 +182,7 @@ Expected<CategorySegmentation> categoriesFromOutput(const ClassOutput& output,
   auto network = categoriesAtNetworkResolution(output, mapping, softmax_temperature, options);
   if (!network) return network.error();
   return resizeToImage(*network, output.content_width_px, output.content_height_px, width_px,
-                       height_px, output.stride);
+                       height_px, output.stride, output.half_pixel);
 }
 
 Expected<CategorySegmentation> segmentCategories(Segmenter& segmenter, const Image<Rgb8>& image,

@@ -232,6 +232,12 @@ Expected<ModelManifest> loadModelManifest(const fs::path& path) {
     }
     m.output_stride = *stride;
   }
+  auto sampling = readEnum<OutputSampling>(
+      output, "sampling", path, out_where,
+      {{"asymmetric", OutputSampling::kAsymmetric}, {"half_pixel", OutputSampling::kHalfPixel}},
+      OutputSampling::kAsymmetric);
+  if (!sampling) return sampling.error();
+  m.output_sampling = *sampling;
   return m;
 }
 

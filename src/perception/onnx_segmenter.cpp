@@ -129,6 +129,7 @@ class OnnxSegmenter final : public Segmenter {
     result.width_px = out_w;
     result.height_px = out_h;
     result.stride = stride;
+    result.half_pixel = m.output_sampling == OutputSampling::kHalfPixel;
     result.content_width_px = content_w_in;
     result.content_height_px = content_h_in;
     result.labels = Image<std::uint16_t>(out_w, out_h);

@@ -13,7 +13,7 @@ set(SONOMAP_MODELS_TEST_ENV
   "SONOMAP_BIN=$<TARGET_FILE:sonomap>")
 
 foreach(module test_flatbuf test_converter test_fetch_models test_models_cli test_agreement
-               test_input_size)
+               test_input_size test_autoseg)
   add_test(NAME Models.${module}
            COMMAND /usr/bin/python3 -m unittest -v ${module}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

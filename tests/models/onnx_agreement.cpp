@@ -6,9 +6,9 @@
 //   sonomap_onnx_agreement SIZE A.onnx B.onnx IMAGE...
 // SIZE is one input form for both networks or FORM_A,FORM_B; a form is S (stretch to S x S),
 // HxW (stretch to H x W) or letterbox:S (DeepLab style: long side to S, top-left, pad 127.5;
-// only the image part of the class map is compared). B's class map is resized (nearest) to A's
-// when they differ. Exit codes: 0 ok, 1 a file could not be read or a network could not be run,
-// 2 usage.
+// only the image part of the class map is compared). A class map smaller than the input is resized
+// (nearest) to the input; B's class map is resized (nearest) to A's when they differ. Exit codes: 0
+// ok, 1 a file could not be read or a network could not be run, 2 usage.
 
 #include <algorithm>
 #include <cstdio>
@@ -73,8 +73,12 @@ cv::Mat labelsOf(cv::dnn::Net& net, const cv::Mat& image, const InputForm& form)
   cv::Mat blob(4, dims, CV_32F, rgb_f.data);
   net.setInput(blob.clone(), "input_nhwc");
   cv::Mat out = net.forward();
-  cv::Mat labels(h, w, CV_32S);
-  const std::size_t plane = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
+  // The output may be smaller than the input (scores at the network's stride): labels at its
+  // size, then nearest-neighbour to the input size.
+  const int oh = out.size[out.dims - 2];
+  const int ow = out.size[out.dims - 1];
+  cv::Mat labels(oh, ow, CV_32S);
+  const std::size_t plane = static_cast<std::size_t>(oh) * static_cast<std::size_t>(ow);
   if (out.dims == 3 || (out.dims == 4 && out.size[1] == 1)) {
     const float* p = out.ptr<float>();
     for (std::size_t i = 0; i < plane; ++i) labels.ptr<int>()[i] = static_cast<int>(p[i]);
@@ -93,6 +97,7 @@ cv::Mat labelsOf(cv::dnn::Net& net, const cv::Mat& image, const InputForm& form)
   } else {
     throw std::runtime_error("unexpected output with " + std::to_string(out.dims) + " dims");
   }
+  if (oh != h || ow != w) cv::resize(labels, labels, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
   return labels(cv::Rect(cv::Point(0, 0), content)).clone();
 }
 

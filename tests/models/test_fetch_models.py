@@ -99,7 +99,8 @@ class FetchModelsTest(unittest.TestCase):
         d = self.folder("unknown", {"my_net.tflite": b"TFL3 but not really a model"})
         r = support.fetch("--from", d, "--dest", os.path.join(self.tmp, "dest"))
         self.check_error(r, "my_net.tflite: unknown TFLite file (md5 ", "not one of the known "
-                         "models (mosaic_r3, deeplabv3_mnv2_ade32, deeplabv3_mnv2_ade150)")
+                         "models (mosaic_r3, deeplabv3_mnv2_ade32, deeplabv3_mnv2_ade150, "
+                         "autoseg_xs)")
 
     def test_from_is_not_a_folder(self):
         dest = os.path.join(self.tmp, "dest")

@@ -49,10 +49,12 @@ struct CategorySegmentation {
 /// probabilities bilinearly (pixel centers aligned), then labels = argmax, so boundaries fall
 /// between network pixels instead of snapping to them. The content is in network input pixels;
 /// with `stride` > 1 the segmentation holds every stride-th input pixel (ClassOutput::stride) and
-/// is sampled where the network's own final upsampling would have (input x at output x / stride).
+/// is sampled where the network's own final upsampling would have: input x at output x / stride,
+/// or at (x + 0.5) / stride - 0.5 with `half_pixel` (ClassOutput::half_pixel).
 [[nodiscard]] CategorySegmentation resizeToImage(const CategorySegmentation& network,
                                                  int content_width_px, int content_height_px,
-                                                 int width_px, int height_px, int stride = 1);
+                                                 int width_px, int height_px, int stride = 1,
+                                                 bool half_pixel = false);
 
 /// Nearest-neighbour resize of a label map with pixel centers aligned (source pixel
 /// floor((x + 0.5) * src_w / dst_w)), which never shifts a region: reads the top-left

@@ -20,6 +20,13 @@ enum class ResizePolicy {
   kStretch,    ///< resize to width x height regardless of aspect ratio
   kLetterbox,  ///< DeepLab style: long side to the input size, top-left, pad with pad_value
 };
+/// Where a strided output's pixels sit on the input (the sampling of the network's own final
+/// upsampling, which sonomap replaces): output x at input stride * x (TFLite "asymmetric"), or at
+/// stride * (x + 0.5) - 0.5 ("half_pixel", TFLite half_pixel_centers).
+enum class OutputSampling {
+  kAsymmetric,
+  kHalfPixel,
+};
 enum class OutputKind {
   kScores,  ///< [1, C, H, W] per-class scores (logits), softmax gives probabilities
   kLabels,  ///< [1, H, W] (or [1, 1, H, W]) class indices stored as floats
@@ -48,6 +55,7 @@ struct ModelManifest {
   /// Scores at 1/stride of the input resolution (a graph without its final upsampling): output
   /// pixel (x, y) is input pixel (stride x, stride y), as TFLite's "asymmetric" resize samples.
   int output_stride = 1;
+  OutputSampling output_sampling = OutputSampling::kAsymmetric;  ///< with output_stride > 1
   std::filesystem::path manifest_path;  ///< where it was read from (for error messages)
 };
 

@@ -24,6 +24,9 @@ struct ClassOutput {
   /// Output pixel (x, y) sits on input pixel (stride x, stride y); content is in output pixels
   /// times the stride, i.e. in input pixels.
   int stride = 1;
+  /// With stride > 1: output pixel x sits on input pixel stride * (x + 0.5) - 0.5 instead of
+  /// stride * x (OutputSampling::kHalfPixel).
+  bool half_pixel = false;
   /// [class][y][x] scores (OutputKind::kScores); empty for label outputs.
   std::vector<float> scores;
   /// Class index per pixel: the network's labels, or argmax of scores.

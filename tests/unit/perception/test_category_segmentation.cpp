@@ -174,6 +174,15 @@ TEST(CategorySegmentation, StridedResizeSamplesWhereTheNetworksUpsamplingWould) 
   // Half the size: pixel u covers input pixels 2u and 2u + 1, sampled at their middle 2u + 0.5.
   const auto half = resizeToImage(net, 16, 8, 8, 4, 4);
   EXPECT_NEAR(half.probability(0, 1, 1), 0.32f + 0.1f * 2.5f / 4.0f, 1e-3f);
+
+  // Half-pixel outputs (Autoseg's upsampling, TFLite half_pixel_centers): output pixel x sits on
+  // input pixel 4 x + 1.5, so input pixel u reads output (u + 0.5) / 4 - 0.5, clamped to the
+  // edges.
+  const auto centred = resizeToImage(net, 16, 8, 16, 8, 4, true);
+  for (int x = 0; x < 16; ++x) {
+    const float at = std::clamp((static_cast<float>(x) + 0.5f) / 4.0f - 0.5f, 0.0f, 3.0f);
+    EXPECT_NEAR(centred.probability(0, x, 3), 0.32f + 0.1f * at, 1e-3f) << x;
+  }
 }
 
 }  // namespace

@@ -161,6 +161,10 @@ TEST(ModelManifest, UnknownNamesAndBadManifestsAreClearErrors) {
       {R"({"name": "a", "file": "a.onnx", "input": {"width": 8, "height": 8},
           "output": {"kind": "scores", "num_classes": 3, "label_set": "x", "stride": 0}})",
        "\"stride\" = 0 must be a positive integer"},
+      {R"({"name": "a", "file": "a.onnx", "input": {"width": 8, "height": 8},
+          "output": {"kind": "scores", "num_classes": 3, "label_set": "x", "stride": 4,
+                     "sampling": "centre"}})",
+       "\"sampling\" is \"centre\"; expected one of asymmetric, half_pixel"},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const fs::path path = dir.write("case" + std::to_string(i) + ".json", cases[i].text);

@@ -31,6 +31,10 @@ def main(argv=None):
     p.add_argument("--input-size", metavar="HxW",
                    help="re-target the network to this input, height x width (e.g. 384x512 for "
                         "4:3 images); the name gets _HxW")
+    p.add_argument("--int8", action="store_true",
+                   help="int8 networks only: write NAME_int8_scores.onnx in the int8 form "
+                        "(QLinearConv/QLinearAdd/QLinearAveragePool, run by OpenCV's int8 "
+                        "kernels) instead of the float form")
     args = p.parse_args(argv)
     if args.input_offset is not None and args.input_scale is None:
         p.error("--input-offset needs --input-scale")
@@ -41,7 +45,7 @@ def main(argv=None):
                               input_offset=args.input_offset or 0.0
                               if args.input_scale is not None else None,
                               label_set=args.label_set, write_manifests=not args.no_manifest,
-                              input_size=input_size)
+                              input_size=input_size, int8=args.int8)
     except (TFLiteError, ConversionError, ValueError) as e:
         print(f"tflite2onnx: error: {e}", file=sys.stderr)
         return 1

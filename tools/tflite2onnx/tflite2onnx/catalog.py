@@ -78,6 +78,21 @@ KNOWN_MODELS = (
         input_scale=1.0 / 127.5, input_offset=-1.0,
         aliases=("lite-model_deeplabv3-mobilenetv2-ade20k_1_default_1.tflite",),
     ),
+    KnownModel(
+        key="autoseg_xs",
+        tflite="lite-model_edgetpu_vision_autoseg-edgetpu_fused_argmax_xs_1.tflite",
+        md5="b75f6be4e5abf30c17c8afbdd76ba69c",
+        urls=("https://tfhub.dev/google/lite-model/edgetpu/vision/autoseg-edgetpu/fused_argmax/"
+              "xs/1?lite-format=tflite",)
+             + _gh("com5036/Document-scan-app", "926e569e",
+                   "assets/lite-model_edgetpu_vision_autoseg-edgetpu_fused_argmax_xs_1.tflite"),
+        size_px=512, num_classes=32, label_set="ade20k",
+        title="Autoseg-EdgeTPU-XS (TF Model Garden), 32 ADE20K classes (0 = other), int8",
+        licence="Apache-2.0",
+        source="TF-Hub google/edgetpu/vision/autoseg-edgetpu/fused_argmax/xs/1 (copy: "
+               "com5036/Document-scan-app@926e569e assets/), fused arg-max tail replaced by the "
+               "scores it reduces",
+    ),
 )
 
 

@@ -195,11 +195,15 @@ class Converter:
         if len(m.inputs) != 1 or len(m.outputs) != 1:
             raise ConversionError(f"{self.path}: {len(m.inputs)} inputs and {len(m.outputs)} "
                                   f"outputs; only one image input and one output are supported")
-        unsupported = sorted({op.opcode for op in m.operators if op.opcode not in SUPPORTED_OPS})
+        tail = self.fused_argmax_tail()
+        tail_ops = {op.index for op in tail[2]} if tail else set()
+        unsupported = sorted({op.opcode for op in m.operators
+                              if op.opcode not in SUPPORTED_OPS and op.index not in tail_ops})
         if unsupported:
             raise ConversionError(f"{self.path}: unsupported TFLite operator(s): "
                                   f"{', '.join(unsupported)} (supported: {', '.join(SUPPORTED_OPS)})")
         self.convert_input(m.inputs[0])
+        self.skip |= tail_ops
         # Constant weights behind DEQUANTIZE (fp16 or hybrid int8 models) are folded first, as a
         # fused pattern may need them before the DEQUANTIZE's place in the operator order.
         for op in m.operators:
@@ -213,6 +217,8 @@ class Converter:
             self.used_ops[op.opcode] = self.used_ops.get(op.opcode, 0) + 1
             getattr(self, "op_" + op.opcode.lower())(op)
         out = m.outputs[0]
+        if tail:
+            return self.build_models(self.tail_scores(*tail), self.tail_shape)
         if out not in self.names:
             raise ConversionError(f"{self.path}: the output tensor {out} is never computed")
         # The scores: the output, or the input of a final ARG_MAX.
@@ -228,6 +234,72 @@ class Converter:
                                   f"{self.tensor(scores_index).shape}, expected [1, H, W, C] scores")
         scores = self.names[scores_index]
         return self.build_models(scores, self.tensor(scores_index).shape)
+
+    def fused_argmax_tail(self):
+        """A class map computed without ARG_MAX (Autoseg-EdgeTPU's "fused arg-max": REDUCE_MAX
+        over the classes, integer arithmetic that keeps the lowest index among the maxima, a
+        nearest-neighbour upsampling and a squeeze). Returns (scores tensor, nearest-resize op or
+        None, the tail's operators), or None when the graph has no such tail. The scores are the
+        input of the first REDUCE_MAX; every operator the output needs beyond them must be one
+        of the tail's kinds and read only the scores' descendants or constants."""
+        m = self.m
+        reduces = [op for op in m.operators if op.opcode == "REDUCE_MAX"]
+        if not reduces:
+            return None
+        first = reduces[0]
+        x = first.inputs[0]
+        shape = self.tensor(x).shape
+        if len(shape) != 4 or shape[3] < 2:
+            return None
+        axis = np.asarray(self.tensor(first.inputs[1]).data).reshape(-1)
+        if axis.size != 1 or int(axis[0]) % 4 != 3:
+            return None
+        # The operators between the scores and the output.
+        derived, tail = {x}, []
+        for op in m.operators:
+            if op.index < first.index:
+                continue
+            if any(i in derived for i in op.inputs if i >= 0):
+                tail.append(op)
+                derived.update(op.outputs)
+        out = m.outputs[0]
+        kinds = {"REDUCE_MAX", "SUB", "ADD", "MUL", "MINIMUM", "MAXIMUM", "RESIZE_NEAREST_NEIGHBOR",
+                 "RESHAPE", "SQUEEZE", "DEQUANTIZE", "QUANTIZE", "CAST"}
+        if out not in derived or any(op.opcode not in kinds for op in tail):
+            return None
+        for op in tail:
+            for i in op.inputs:
+                if i >= 0 and i not in derived and self.tensor(i).data is None:
+                    return None  # reads another activation: not a pure function of the scores
+        out_shape = self.tensor(out).shape
+        if len(out_shape) not in (3, 4) or (len(out_shape) == 4 and out_shape[3] != 1):
+            return None
+        resizes = [op for op in tail if op.opcode == "RESIZE_NEAREST_NEIGHBOR"]
+        if len(resizes) > 1:
+            return None
+        return x, (resizes[0] if resizes else None), tail
+
+    def tail_scores(self, x, resize, tail):
+        """The scores graph's output for a fused arg-max tail: the scores, upsampled as the
+        tail upsamples its class map (nearest neighbour commutes with the arg-max)."""
+        self.used_ops["fused arg-max tail"] = len(tail)
+        shape = list(self.tensor(x).shape)
+        scores = self.names[x]
+        if resize is not None:
+            size = self.const_int(resize, resize.inputs[1]).reshape(-1)
+            # For an integer factor, TFLite's half-pixel centres (floor((x + 0.5) / f)) read the
+            # same input pixel as floor(x / f); align_corners does not.
+            integer = all(int(n) % s == 0 for n, s in zip(size, shape[1:3]))
+            if self.opt(resize, 0, "bool", False) or not integer:
+                raise self.err(resize, f"only nearest-neighbour upsampling by an integer factor "
+                                       f"without align_corners is supported ({shape[1:3]} -> "
+                                       f"{list(size)})")
+            sizes = self.init("tail_rs_sz", np.array([1, shape[3], size[0], size[1]], np.int64))
+            scores = self.node("Resize", [scores, "", "", sizes], ["tail_rs"], mode="nearest",
+                               coordinate_transformation_mode="asymmetric", nearest_mode="floor")
+            shape[1], shape[2] = int(size[0]), int(size[1])
+        self.tail_shape = shape
+        return scores
 
     def convert_input(self, i):
         t = self.tensor(i)
@@ -465,6 +537,10 @@ class Converter:
         self.finish(op, op.outputs[0], raw, self.opt(op, 1, "int8"))
 
     def op_resize_bilinear(self, op):
+        self.resize_bilinear(op, self.value(op, op.inputs[0]))
+
+    def resize_bilinear(self, op, x_name):
+        """RESIZE_BILINEAR of the ONNX value `x_name` (float) into tensor op.outputs[0]."""
         x = op.inputs[0]
         in_shape = self.shape4(op, x)
         size = self.const_int(op, op.inputs[1]).reshape(-1)
@@ -475,7 +551,7 @@ class Converter:
         mode = "align_corners" if align else ("half_pixel" if half else "asymmetric")
         sizes = self.init(f"t{op.outputs[0]}_rs_sz",
                           np.array([1, in_shape[3], size[0], size[1]], np.int64))
-        raw = self.node("Resize", [self.value(op, x), "", "", sizes], [f"t{op.outputs[0]}_rs"],
+        raw = self.node("Resize", [x_name, "", "", sizes], [f"t{op.outputs[0]}_rs"],
                         mode="linear", coordinate_transformation_mode=mode)
         self.finish(op, op.outputs[0], raw)
 

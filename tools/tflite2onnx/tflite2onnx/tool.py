@@ -5,16 +5,18 @@ import os
 from . import catalog
 from .convert import convert
 from .input_size import with_input_size
+from .int8 import convert_int8
 from .tflite import read_model
 
 
 def convert_file(path, out_dir, name=None, input_scale=None, input_offset=None,
-                 label_set=None, write_manifests=True, known=None, input_size=None):
+                 label_set=None, write_manifests=True, known=None, input_size=None, int8=False):
     """Converts the TFLite file `path`. A file whose md5 is a known model's (or `known`) gets that
     model's name, input normalisation and manifest text unless overridden. `input_size`
     (height, width) re-targets the network to that input (input_size.py); the name then gets
-    "_<H>x<W>". Returns a dict with the written paths and facts. Raises TFLiteError /
-    ConversionError / OSError."""
+    "_<H>x<W>". `int8` writes the int8 form instead (int8.py): <name>_int8_scores.onnx only,
+    scores at the graph's own resolution (the manifest says the stride). Returns a dict with the
+    written paths and facts. Raises TFLiteError / ConversionError / OSError."""
     if known is None:
         known = catalog.by_md5(catalog.md5_of(path))
     if known is not None:
@@ -25,7 +27,13 @@ def convert_file(path, out_dir, name=None, input_scale=None, input_offset=None,
     if not name:
         name = os.path.splitext(os.path.basename(path))[0]
     model = read_model(path)
-    graphs, used = convert(model, input_scale, input_offset)
+    if int8:
+        if input_size is not None:
+            raise ValueError(f"{path}: --int8 with --input-size is not supported")
+        graphs, used = convert_int8(model)
+        name = f"{name}_int8"
+    else:
+        graphs, used = convert(model, input_scale, input_offset)
     scores_shape = [d.dim_value for d in graphs["scores"].graph.output[0].type.tensor_type.shape.dim]
     in_shape = [d.dim_value for d in graphs["scores"].graph.input[0].type.tensor_type.shape.dim]
     num_classes = scores_shape[1]
@@ -42,7 +50,7 @@ def convert_file(path, out_dir, name=None, input_scale=None, input_offset=None,
         name = f"{name}_{height}x{width}"
     os.makedirs(out_dir, exist_ok=True)
     written = []
-    for kind in ("scores", "labels"):
+    for kind in graphs:
         onnx_path = os.path.join(out_dir, f"{name}_{kind}.onnx")
         catalog.write_atomically(onnx_path, graphs[kind].SerializeToString())
         written.append(onnx_path)
@@ -63,6 +71,14 @@ def convert_file(path, out_dir, name=None, input_scale=None, input_offset=None,
                     size_px=in_shape[1], kind=kind, num_classes=num_classes,
                     label_set=label_set or "ade20k")
             m["input"]["height"], m["input"]["width"] = height, width
+            if int8:
+                m["description"] += (", int8 form (QLinear operators, OpenCV's int8 kernels)")
+                m["source"] = m["source"].replace("to float ONNX", "to int8 ONNX")
+                stride = in_shape[1] // scores_shape[2]
+                if stride > 1:
+                    # Scores before the graph's last upsampling, which sonomap does itself.
+                    m["output"]["stride"] = stride
+                    m["output"]["sampling"] = "half_pixel"
             json_path = os.path.join(out_dir, f"{name}_{kind}.json")
             catalog.write_json(json_path, m)
             written.append(json_path)
