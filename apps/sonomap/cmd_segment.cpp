@@ -141,7 +141,8 @@ void registerSegmentCommands(CLI::App& app) {
                   "<output>_overlay.png")
       ->required();
   cmd->add_option("--model", args->model,
-                  "Model manifest name, manifest .json, or model file a manifest names")
+                  "Model manifest name, manifest .json, or model file a manifest names; A+B "
+                  "averages the class probabilities of two networks")
       ->capture_default_str();
   cmd->add_option("--models-dir", args->model_dirs,
                   "Extra folder to search for models (repeatable)");

@@ -88,7 +88,7 @@ void addMapConfigOptions(CLI::App* cmd, ConfigFlags& a) {
          &MapConfig::map, &MapConfig::Map::max_memory_mib);
   option(cmd, a, "--model",
          "Segmentation model name or file (default: mosaic_r3_s4_scores; see `sonomap models "
-         "list`)",
+         "list`); A+B averages the class probabilities of two networks",
          &MapConfig::perception, &MapConfig::Perception::model);
   flag(cmd, a, "--no-labels", "Map geometry and color only (no segmentation)",
        &MapConfig::Perception::enabled, &MapConfig::perception, false);

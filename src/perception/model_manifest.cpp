@@ -1,5 +1,7 @@
 #include "sonomap/perception/model_manifest.hpp"
 
+#include "sonomap/perception/ensemble_segmenter.hpp"
+
 #include <algorithm>
 #include <cstdlib>
 #include <fstream>
@@ -309,6 +311,20 @@ std::vector<ModelInfo> findModels(const std::vector<fs::path>& extra_dirs,
 
 Expected<ModelInfo> resolveModel(const std::string& name_or_path,
                                  const std::vector<fs::path>& extra_dirs) {
+  if (const auto plus = name_or_path.find('+'); plus != std::string::npos) {
+    std::vector<ModelInfo> members;
+    std::size_t start = 0;
+    while (start <= name_or_path.size()) {
+      const std::size_t end = std::min(name_or_path.find('+', start), name_or_path.size());
+      const std::string part = name_or_path.substr(start, end - start);
+      if (part.empty()) return makeError("--model \"{}\": an empty ensemble member", name_or_path);
+      auto member = resolveModel(part, extra_dirs);
+      if (!member) return member.error();
+      members.push_back(std::move(member).value());
+      start = end + 1;
+    }
+    return ensembleModelInfo(std::move(members));
+  }
   std::error_code ec;
   const fs::path as_path(name_or_path);
   if (as_path.extension() == ".json") {

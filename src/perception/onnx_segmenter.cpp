@@ -6,6 +6,7 @@
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "sonomap/perception/ensemble_segmenter.hpp"
 #include "sonomap/perception/segmenter.hpp"
 
 namespace sonomap::perception {
@@ -184,6 +185,7 @@ std::string outputLayerOf(const cv::dnn::Net& net, const std::string& name) {
 
 Expected<std::unique_ptr<Segmenter>> createOnnxSegmenter(const ModelInfo& info,
                                                          const OnnxSegmenterOptions& options) {
+  if (!info.members.empty()) return createEnsembleSegmenter(info, options);
   const auto& path = info.model_path;
   if (path.empty()) {
     return makeError("model \"{}\": model file \"{}\" was not found", info.manifest.name,

@@ -63,6 +63,8 @@ struct ModelManifest {
 struct ModelInfo {
   ModelManifest manifest;
   std::filesystem::path model_path;  ///< resolved model file; empty if not found
+  /// An ensemble's members (`--model a+b`, ensemble_segmenter.hpp); empty for one network.
+  std::vector<ModelInfo> members;
   [[nodiscard]] bool available() const { return !model_path.empty(); }
 };
 
@@ -90,7 +92,8 @@ using ::sonomap::dataDir;
     std::vector<Error>* problems = nullptr);
 
 /// Resolves --model: a manifest name, a manifest .json path, or a model file path whose file name
-/// a known manifest names. Errors: unknown name (listing the known ones), model file missing.
+/// a known manifest names; "a+b" is the ensemble of a and b (ensemble_segmenter.hpp). Errors:
+/// unknown name (listing the known ones), model file missing, members that cannot be averaged.
 [[nodiscard]] Expected<ModelInfo> resolveModel(
     const std::string& name_or_path, const std::vector<std::filesystem::path>& extra_dirs = {});
 
