@@ -12,6 +12,7 @@
 #include "command.hpp"
 #include "map_run.hpp"
 #include "sonomap/io/frame_source.hpp"
+#include "sonomap/map/map_file.hpp"
 #include "sonomap/pipeline/realtime_mapping.hpp"
 
 namespace sonomap::app {
@@ -48,11 +49,15 @@ double percentile(std::vector<double> v, double p) {
 }
 
 /// Offline and real-time rates of one perception configuration.
+double ratio(double a, double b) { return b > 0.0 ? a / b : 0.0; }
+
 struct PerceptionRun {
   std::string description;
   int cnn_threads = 0;
   double offline_fps = 0.0;
   nlohmann::json offline = nullptr;
+  double sequential_fps = 0.0;  ///< offline with the stages one after the other (the baseline)
+  bool maps_identical = false;  ///< overlapped and sequential offline maps byte for byte
   pipeline::RealtimeStats realtime;
 };
 
@@ -68,10 +73,11 @@ PerceptionRun measurePerception(const io::FrameSource& source,
   run.cnn_threads = perception.cnn_threads;
   std::printf("\nlabels: %s, %d DNN thread(s)\n", run.description.c_str(), run.cnn_threads);
 
-  // Offline: every frame segmented (on the loading thread, overlapping ray casting).
+  // Offline: every frame segmented; the network of frame k + 1 beside the CRF and integration
+  // of frame k (as `sonomap map` runs), then the same frames with the stages one after the other.
   if (!args.skip_offline) {
     pipeline::GeometryMappingOptions offline = geometry;
-    offline.labeler = labeling->labeler();
+    offline.staged_labeler = labeling->stagedLabeler();
     map::VoxelMap offline_map(map_options);
     const auto before = labeling->totals();
     const std::size_t frames_before = labeling->frames();
@@ -97,6 +103,18 @@ PerceptionRun measurePerception(const io::FrameSource& source,
         run.offline["hole_filling_ms"].get<double>(), run.offline["cnn_ms"].get<double>(),
         run.offline["crf_ms"].get<double>(), run.offline["labels_to_points_ms"].get<double>(),
         run.offline["integration_ms"].get<double>());
+
+    pipeline::GeometryMappingOptions sequential = geometry;
+    sequential.labeler = labeling->labeler();
+    map::VoxelMap sequential_map(map_options);
+    const auto q = orFail(pipeline::mapGeometry(source, sequential_map, sequential));
+    run.sequential_fps = static_cast<double>(q.frames) / q.wall_s;
+    run.maps_identical = map::serializeMap(offline_map) == map::serializeMap(sequential_map);
+    std::printf(
+        "offline, stages one after the other: %.2f frames/s; overlapped / sequential = %.2fx; "
+        "maps %s\n",
+        run.sequential_fps, ratio(run.offline_fps, run.sequential_fps),
+        run.maps_identical ? "byte-identical" : "DIFFER");
   }
 
   // Real-time: frames preloaded (a camera driver delivers decoded frames), paced at the sensor
@@ -131,6 +149,8 @@ nlohmann::json runJson(const PerceptionRun& run, double sensor_rate_hz) {
       {"cnn_threads", run.cnn_threads},
       {"offline_fps", run.offline_fps},
       {"offline", run.offline},
+      {"offline_sequential_fps", run.sequential_fps},
+      {"offline_maps_identical", run.maps_identical},
       {"sensor_rate_hz", sensor_rate_hz},
       {"realtime_geometry_fps", r.geometryFps()},
       {"realtime_geometry_ms_median", pipeline::median(r.geometry_ms)},
@@ -214,7 +234,6 @@ void runBenchPipeline(const BenchPipelineArgs& args) {
     std::printf("\nbaseline (%s):", args.baseline_config_path.c_str());
     const PerceptionRun base = measurePerception(*source, baseline_perception, map_options,
                                                  geometry, args, realtime_range);
-    const auto ratio = [](double a, double b) { return b > 0.0 ? a / b : 0.0; };
     const double offline_ratio = ratio(run.offline_fps, base.offline_fps);
     const double keyframe_ratio = ratio(run.realtime.keyframeHz(), base.realtime.keyframeHz());
     std::printf(

@@ -56,11 +56,10 @@ std::vector<float> pixelPositions(const Image<float>& depth_m,
   return out;
 }
 
-Expected<CloudSegmentation> segmentColorImage(PointCloud& cloud_S, const Image<Rgb8>& color,
-                                              const Image<float>& depth_m,
-                                              const PinholeIntrinsics& intrinsics,
-                                              Segmenter& segmenter, const LabelMapping& mapping,
-                                              const CloudSegmentationOptions& options) {
+Expected<ColorSegmentationStage> segmentColorImageNetwork(
+    const PointCloud& cloud_S, const Image<Rgb8>& color, const Image<float>& depth_m,
+    const PinholeIntrinsics& intrinsics, Segmenter& segmenter, const LabelMapping& mapping,
+    const CloudSegmentationOptions& options) {
   if (color.empty()) return makeError("color labels: the frame has no color image");
   if (color.width() != intrinsics.width_px || color.height() != intrinsics.height_px) {
     return makeError("color labels: color image is {}x{} but the intrinsics are for {}x{}",
@@ -79,7 +78,11 @@ Expected<CloudSegmentation> segmentColorImage(PointCloud& cloud_S, const Image<R
   const int w = options.projection.width_px > 0 ? options.projection.width_px : color.width();
   const int h = options.projection.height_px > 0 ? options.projection.height_px : color.height();
 
-  CloudSegmentation out;
+  ColorSegmentationStage stage;
+  stage.color_width_px = color.width();
+  stage.color_height_px = color.height();
+  stage.has_depth = !depth_m.empty();
+  CloudSegmentation& out = stage.result;
   auto start = Clock::now();
   out.image.color = resizeColor(color, w, h);
   out.image.state = Image<std::uint8_t>(w, h, static_cast<std::uint8_t>(PixelState::kProjected));
@@ -100,13 +103,25 @@ Expected<CloudSegmentation> segmentColorImage(PointCloud& cloud_S, const Image<R
                         options.geometric_prior);
   }
   out.times.cnn_ms = msSince(start);
+  return stage;
+}
 
+Expected<CloudSegmentation> finishColorSegmentation(ColorSegmentationStage stage,
+                                                    PointCloud& cloud_S,
+                                                    const CloudSegmentationOptions& options) {
+  CloudSegmentation out = std::move(stage.result);
+  const int w = out.segmentation.width_px;
+  const int src_w = stage.color_width_px;
+  const int src_h = stage.color_height_px;
+  if (cloud_S.pixel_index.size() != cloud_S.points.size()) {
+    return makeError("color labels: the cloud has no pixel index");
+  }
   if (options.keep_before_crf && options.use_crf) out.before_crf = out.segmentation;
+  auto start = Clock::now();
   if (options.use_crf) {
-    start = Clock::now();
     std::vector<float> positions;
-    if (options.crf.crf.position_weight > 0.0f && !depth_m.empty()) {
-      positions = pixelPositions(out.image.depth_m, intrinsics);
+    if (options.crf.crf.position_weight > 0.0f && stage.has_depth) {
+      positions = pixelPositions(out.image.depth_m, out.image.intrinsics);
     }
     auto refined =
         refineWithDenseCrf(out.image.color, out.segmentation, options.crf, nullptr, positions);
@@ -116,18 +131,18 @@ Expected<CloudSegmentation> segmentColorImage(PointCloud& cloud_S, const Image<R
   }
 
   start = Clock::now();
-  const int src_w = color.width();
-  const std::size_t src_pixels = color.size();
+  const std::size_t src_pixels = static_cast<std::size_t>(src_w) * src_h;
   // Pixel (u, v) of the camera image lies in pixel floor((u + 0.5) w / W) of the segmentation.
   std::vector<int> column(static_cast<std::size_t>(src_w));
   for (int u = 0; u < src_w; ++u) {
     column[static_cast<std::size_t>(u)] =
         static_cast<int>((static_cast<long long>(2 * u + 1) * w) / (2LL * src_w));
   }
-  std::vector<int> row(static_cast<std::size_t>(color.height()));
-  for (int v = 0; v < color.height(); ++v) {
+  const int h = out.segmentation.height_px;
+  std::vector<int> row(static_cast<std::size_t>(src_h));
+  for (int v = 0; v < src_h; ++v) {
     row[static_cast<std::size_t>(v)] =
-        static_cast<int>((static_cast<long long>(2 * v + 1) * h) / (2LL * color.height()));
+        static_cast<int>((static_cast<long long>(2 * v + 1) * h) / (2LL * src_h));
   }
   cloud_S.categories.assign(cloud_S.size(), kUnknownLabel);
   out.point_confidence.assign(cloud_S.size(), 0.0f);
@@ -147,6 +162,17 @@ Expected<CloudSegmentation> segmentColorImage(PointCloud& cloud_S, const Image<R
   }
   out.times.labeling_ms = msSince(start);
   return out;
+}
+
+Expected<CloudSegmentation> segmentColorImage(PointCloud& cloud_S, const Image<Rgb8>& color,
+                                              const Image<float>& depth_m,
+                                              const PinholeIntrinsics& intrinsics,
+                                              Segmenter& segmenter, const LabelMapping& mapping,
+                                              const CloudSegmentationOptions& options) {
+  auto stage =
+      segmentColorImageNetwork(cloud_S, color, depth_m, intrinsics, segmenter, mapping, options);
+  if (!stage) return stage.error();
+  return finishColorSegmentation(std::move(stage).value(), cloud_S, options);
 }
 
 }  // namespace sonomap::perception

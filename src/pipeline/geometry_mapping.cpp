@@ -34,12 +34,28 @@ CloudLabeler groundTruthLabeler() {
 
 Expected<WorldScan> frameToWorldScan(const Frame& frame, const io::CloudOptions& options,
                                      const CloudLabeler& labeler) {
+  LabelFinisher none;
+  return frameToWorldScan(
+      frame, options,
+      [&labeler](const Frame& f, PointCloud& cloud_S) -> Expected<LabelFinisher> {
+        if (labeler) {
+          if (const Status s = labeler(f, cloud_S); !s) return s.error();
+        }
+        return LabelFinisher{};
+      },
+      &none);
+}
+
+Expected<WorldScan> frameToWorldScan(const Frame& frame, const io::CloudOptions& options,
+                                     const StagedCloudLabeler& labeler, LabelFinisher* finisher) {
   WorldScan scan;
   scan.frame_index = frame.index;
   auto cloud_S = io::depthToCloud(frame, options, &scan.cloud_stats);
   if (!cloud_S) return cloud_S.error();
   if (labeler) {
-    if (const Status s = labeler(frame, *cloud_S); !s) return s.error();
+    auto second = labeler(frame, *cloud_S);
+    if (!second) return second.error();
+    *finisher = std::move(second).value();
   }
   scan.cloud_W = io::transformCloud(*cloud_S, frame.T_W_S);
   scan.origin_W = frame.T_W_S.translation().cast<float>();

@@ -196,8 +196,14 @@ Status MappingSession::addFrame(Frame frame) {
 
 Status MappingSession::addOffline(Frame frame, std::size_t position) {
   // Labels and back-projection of this frame overlap the integration of the previous one.
+  // With a staged labeler only its first stage (the network) runs here; the second (CRF, point
+  // labels) runs before the integration on the session's thread, beside the next network.
   const auto start = Clock::now();
-  Expected<WorldScan> scan = frameToWorldScan(frame, options_.cloud, options_.labeler);
+  LabelFinisher finisher;
+  Expected<WorldScan> scan =
+      options_.staged_labeler
+          ? frameToWorldScan(frame, options_.cloud, options_.staged_labeler, &finisher)
+          : frameToWorldScan(frame, options_.cloud, options_.labeler);
   stats_.offline.load_s += secondsSince(start);
   if (integrating_.valid()) integrating_.get();
   if (auto f = failure()) return *f;
@@ -207,7 +213,14 @@ Status MappingSession::addOffline(Frame frame, std::size_t position) {
     fail(guarded.error());
     return guarded;
   }
-  integrating_ = std::async(std::launch::async, [this, s = std::move(*scan), position]() mutable {
+  integrating_ = std::async(std::launch::async, [this, s = std::move(*scan), position,
+                                                 finish = std::move(finisher)]() mutable {
+    if (finish) {
+      if (const Status labelled = finish(s.cloud_W); !labelled) {
+        fail(labelled.error());
+        return;
+      }
+    }
     integrateOffline(std::move(s), position);
   });
   return {};

@@ -58,7 +58,13 @@ Expected<std::unique_ptr<MappingSession>> MappingSession::create(const MapConfig
     if (!setup.output_dir.empty()) {
       figures.insert(config.output.render_frames.begin(), config.output.render_frames.end());
     }
-    options.labeler = (*labeling)->labeler(std::move(figures), setup.output_dir / "frames");
+    // Offline, the network of the next frame runs beside this frame's CRF and integration.
+    if (config.realtime.enabled) {
+      options.labeler = (*labeling)->labeler(std::move(figures), setup.output_dir / "frames");
+    } else {
+      options.staged_labeler =
+          (*labeling)->stagedLabeler(std::move(figures), setup.output_dir / "frames");
+    }
   }
   if (config.checkpoint.every_frames > 0 && !setup.output_dir.empty()) {
     options.after_frame = [dir = setup.output_dir, dataset = setup.dataset,

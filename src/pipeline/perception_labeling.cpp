@@ -116,27 +116,43 @@ std::vector<std::string> PerceptionLabeling::figuresWritten() const {
 
 Status PerceptionLabeling::label(const Frame& frame, PointCloud& cloud_S, bool figure,
                                  const std::filesystem::path& frames_dir) {
-  std::unique_lock lock(mutex_);  // one network; the totals
   perception::CloudSegmentationOptions options = options_;
   options.keep_before_crf = figure;
-  // Organized frames (color image + pixel index) are labelled from the camera image itself
-  // unless the projection path is asked for; unorganized clouds always go through eq. (1).
-  const bool organized = !frame.color.empty() && cloud_S.pixel_index.size() == cloud_S.size();
-  auto result =
-      label_source_ == LabelSource::kColor && organized
-          ? perception::segmentColorImage(cloud_S, frame.color, frame.depth_m, frame.intrinsics,
-                                          *segmenter_, mapping_, options)
-          : perception::segmentCloud(cloud_S, frame.intrinsics, *segmenter_, mapping_, options);
+  const bool color_path = usesColorImage(frame, cloud_S);
+  Expected<perception::CloudSegmentation> result = makeError("not labelled");
+  {
+    std::lock_guard lock(mutex_);  // one network
+    // Organized frames (color image + pixel index) are labelled from the camera image itself
+    // unless the projection path is asked for; unorganized clouds always go through eq. (1).
+    result =
+        color_path
+            ? perception::segmentColorImage(cloud_S, frame.color, frame.depth_m, frame.intrinsics,
+                                            *segmenter_, mapping_, options)
+            : perception::segmentCloud(cloud_S, frame.intrinsics, *segmenter_, mapping_, options);
+  }
   if (!result) return makeError("frame {}: {}", frame.index, result.error().message);
+  return record(frame.index, *result, cloud_S, color_path, figure, frames_dir);
+}
+
+bool PerceptionLabeling::usesColorImage(const Frame& frame, const PointCloud& cloud_S) const {
+  const bool organized = !frame.color.empty() && cloud_S.pixel_index.size() == cloud_S.size();
+  return label_source_ == LabelSource::kColor && organized;
+}
+
+Status PerceptionLabeling::record(std::size_t frame_index,
+                                  const perception::CloudSegmentation& result, PointCloud& cloud,
+                                  bool color_path, bool figure,
+                                  const std::filesystem::path& frames_dir) {
   if (fusion_ == LabelFusion::kConfidence) {
     // 1 + 15 x confidence: a confident label outvotes up to 16 unsure ones in its voxel.
-    cloud_S.label_weights.resize(cloud_S.size());
-    for (std::size_t i = 0; i < cloud_S.size(); ++i) {
-      const float c = std::clamp(result->point_confidence[i], 0.0f, 1.0f);
-      cloud_S.label_weights[i] = static_cast<std::uint8_t>(1 + std::lround(15.0f * c));
+    cloud.label_weights.resize(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const float c = std::clamp(result.point_confidence[i], 0.0f, 1.0f);
+      cloud.label_weights[i] = static_cast<std::uint8_t>(1 + std::lround(15.0f * c));
     }
   }
-  const auto& t = result->times;
+  std::lock_guard lock(mutex_);
+  const auto& t = result.times;
   totals_.projection_ms += t.projection_ms;
   totals_.hole_filling_ms += t.hole_filling_ms;
   totals_.cnn_ms += t.cnn_ms;
@@ -145,16 +161,13 @@ Status PerceptionLabeling::label(const Frame& frame, PointCloud& cloud_S, bool f
   ++frames_;
   if (!figure) return {};
   render::FramePanelOptions panel;
-  panel.title = fmt::format("frame {} ({})", frame.index, model_name_);
-  if (organized && label_source_ == LabelSource::kColor) {
-    panel.image_label = "(a) the sensor's color image";
-  }
+  panel.title = fmt::format("frame {} ({})", frame_index, model_name_);
+  if (color_path) panel.image_label = "(a) the sensor's color image";
   if (options_.use_geometric_prior) panel.before_label = "(b) CNN + geometric prior";
-  auto image =
-      render::renderFramePanels(result->image, result->before_crf ? &*result->before_crf : nullptr,
-                                result->segmentation, panel);
-  if (!image) return makeError("frame {}: figure: {}", frame.index, image.error().message);
-  const std::string name = fmt::format("frame_{:06d}.png", frame.index);
+  auto image = render::renderFramePanels(
+      result.image, result.before_crf ? &*result.before_crf : nullptr, result.segmentation, panel);
+  if (!image) return makeError("frame {}: figure: {}", frame_index, image.error().message);
+  const std::string name = fmt::format("frame_{:06d}.png", frame_index);
   std::error_code ec;
   std::filesystem::create_directories(frames_dir, ec);
   if (Status s = render::writePng(*image, frames_dir / name); !s) return s;
@@ -162,11 +175,44 @@ Status PerceptionLabeling::label(const Frame& frame, PointCloud& cloud_S, bool f
   return {};
 }
 
+Expected<LabelFinisher> PerceptionLabeling::labelNetworkFirst(
+    const Frame& frame, PointCloud& cloud_S, bool figure, const std::filesystem::path& frames_dir) {
+  if (!usesColorImage(frame, cloud_S)) {
+    // The projection path is not split: all of it runs now.
+    if (Status s = label(frame, cloud_S, figure, frames_dir); !s) return s.error();
+    return LabelFinisher{};
+  }
+  perception::CloudSegmentationOptions options = options_;
+  options.keep_before_crf = figure;
+  Expected<perception::ColorSegmentationStage> stage = makeError("not segmented");
+  {
+    std::lock_guard lock(mutex_);  // one network
+    stage = perception::segmentColorImageNetwork(cloud_S, frame.color, frame.depth_m,
+                                                 frame.intrinsics, *segmenter_, mapping_, options);
+  }
+  if (!stage) return makeError("frame {}: {}", frame.index, stage.error().message);
+  auto state = std::make_shared<perception::ColorSegmentationStage>(std::move(stage).value());
+  return LabelFinisher(
+      [this, state, options, figure, frames_dir, index = frame.index](PointCloud& cloud) -> Status {
+        auto result = perception::finishColorSegmentation(std::move(*state), cloud, options);
+        if (!result) return makeError("frame {}: {}", index, result.error().message);
+        return record(index, *result, cloud, true, figure, frames_dir);
+      });
+}
+
 CloudLabeler PerceptionLabeling::labeler(std::set<std::size_t> render_frames,
                                          std::filesystem::path frames_dir) {
   return [this, render_frames = std::move(render_frames), frames_dir = std::move(frames_dir)](
              const Frame& frame, PointCloud& cloud_S) -> Status {
     return label(frame, cloud_S, render_frames.contains(frame.index), frames_dir);
+  };
+}
+
+StagedCloudLabeler PerceptionLabeling::stagedLabeler(std::set<std::size_t> render_frames,
+                                                     std::filesystem::path frames_dir) {
+  return [this, render_frames = std::move(render_frames), frames_dir = std::move(frames_dir)](
+             const Frame& frame, PointCloud& cloud_S) -> Expected<LabelFinisher> {
+    return labelNetworkFirst(frame, cloud_S, render_frames.contains(frame.index), frames_dir);
   };
 }
 

@@ -13,6 +13,7 @@ SessionOptions sessionOptionsOf(const RunOptions& options, const FrameRange& ran
   s.cloud = options.cloud;
   s.integration = options.integration;
   s.labeler = options.labeler;
+  if constexpr (requires { options.staged_labeler; }) s.staged_labeler = options.staged_labeler;
   s.guard = options.guard;
   s.after_frame = options.after_frame;
   s.after_frame_every = options.after_frame_every;

@@ -25,6 +25,25 @@ namespace sonomap::perception {
     const PinholeIntrinsics& intrinsics, Segmenter& segmenter, const LabelMapping& mapping,
     const CloudSegmentationOptions& options = {});
 
+/// segmentColorImage in two stages, so that the network of the next frame can run while this
+/// one's CRF does (pipeline/mapping_session.hpp). The first stage: the checks, the resized
+/// images, the network, the categories and the geometric prior; the second: the CRF and the
+/// point labels. Running both gives exactly segmentColorImage's result.
+struct ColorSegmentationStage {
+  CloudSegmentation result;  ///< image and network categories (no CRF, no point labels yet)
+  int color_width_px = 0;    ///< the camera image the cloud's pixel index refers to
+  int color_height_px = 0;
+  bool has_depth = false;  ///< the frame had a depth image (the CRF's position kernel)
+};
+[[nodiscard]] Expected<ColorSegmentationStage> segmentColorImageNetwork(
+    const PointCloud& cloud_S, const Image<Rgb8>& color, const Image<float>& depth_m,
+    const PinholeIntrinsics& intrinsics, Segmenter& segmenter, const LabelMapping& mapping,
+    const CloudSegmentationOptions& options = {});
+/// The second stage on `cloud` (the first stage's cloud or a copy with the same points and pixel
+/// index, e.g. in the world frame): fills cloud.categories and the result's point_confidence.
+[[nodiscard]] Expected<CloudSegmentation> finishColorSegmentation(
+    ColorSegmentationStage stage, PointCloud& cloud, const CloudSegmentationOptions& options = {});
+
 /// Back-projects a depth image (0 or non-finite = no point) through `intrinsics` scaled to the
 /// depth image's size: 3 floats per pixel, sensor frame, NaN where there is no point. For the
 /// CRF's position kernel.

@@ -36,6 +36,16 @@ struct WorldScan {
 /// chain). Runs on the loading thread, so labelling overlaps with ray casting.
 using CloudLabeler = std::function<Status(const Frame& frame, PointCloud& cloud_S)>;
 
+/// The second stage of a StagedCloudLabeler (e.g. the CRF and the point labels), run later and
+/// on another thread, in frame order, on a cloud with the first stage's points and pixel index
+/// (its world-frame copy).
+using LabelFinisher = std::function<Status(PointCloud& cloud)>;
+/// A labeler in two stages, so that the network of frame k + 1 runs while frame k is finished
+/// and integrated: the first stage (the network) runs on the loading thread and returns the
+/// second; an empty finisher means the first stage labelled cloud_S completely.
+using StagedCloudLabeler =
+    std::function<Expected<LabelFinisher>(const Frame& frame, PointCloud& cloud_S)>;
+
 /// A labeler that copies the frame's ground-truth category image (synthetic scenes) onto the
 /// points through their pixel index; errors for frames without one.
 [[nodiscard]] CloudLabeler groundTruthLabeler();
@@ -45,6 +55,11 @@ using CloudLabeler = std::function<Status(const Frame& frame, PointCloud& cloud_
 [[nodiscard]] Expected<WorldScan> frameToWorldScan(const Frame& frame,
                                                    const io::CloudOptions& options,
                                                    const CloudLabeler& labeler = {});
+/// The same with a staged labeler's first stage; its finisher goes to `finisher`.
+[[nodiscard]] Expected<WorldScan> frameToWorldScan(const Frame& frame,
+                                                   const io::CloudOptions& options,
+                                                   const StagedCloudLabeler& labeler,
+                                                   LabelFinisher* finisher);
 
 /// The library's ray subsampling for a config's ray mode.
 [[nodiscard]] constexpr map::RaySubsampling raySubsamplingOf(RayMode mode) {
@@ -97,6 +112,8 @@ struct GeometryMappingOptions {
   io::CloudOptions cloud;
   map::IntegrationOptions integration;
   CloudLabeler labeler;  ///< empty: categories only where the frame carries them (ground truth)
+  /// When set, used instead of `labeler`: its second stage overlaps the next frame's first.
+  StagedCloudLabeler staged_labeler;
   MapGuard guard;
   FrameCallback after_frame;  ///< after every `after_frame_every` integrated frames
   std::size_t after_frame_every = 1;

@@ -37,6 +37,10 @@ struct SessionOptions {
   /// Labels a frame's sensor-frame cloud: offline on the caller's thread for every frame, in real
   /// time on the worker for keyframes. Empty: categories only where frames carry them.
   CloudLabeler labeler;
+  /// Offline, when set: used instead of `labeler`; its first stage (the network) runs in
+  /// addFrame, its second (CRF, point labels) with the integration on the session's thread, so
+  /// the network of the next frame overlaps them. The map is the same either way.
+  StagedCloudLabeler staged_labeler;
   MapGuard guard;
   FrameCallback after_frame;  ///< after every `after_frame_every` integrated frames
   std::size_t after_frame_every = 1;

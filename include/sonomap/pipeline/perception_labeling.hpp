@@ -37,6 +37,10 @@ class PerceptionLabeling {
   /// (image, CNN, CRF) written to `frames_dir`/frame_NNNNNN.png.
   [[nodiscard]] CloudLabeler labeler(std::set<std::size_t> render_frames = {},
                                      std::filesystem::path frames_dir = {});
+  /// The same labels in two stages (SessionOptions::staged_labeler): the network first, the CRF
+  /// and the point labels in the finisher. The projection path runs whole in the first stage.
+  [[nodiscard]] StagedCloudLabeler stagedLabeler(std::set<std::size_t> render_frames = {},
+                                                 std::filesystem::path frames_dir = {});
 
   /// The network's own labels for `image` at its resolution (CNN and categories, no CRF): what
   /// `sonomap segment` gives, the ceiling the 3-D labels are compared with.
@@ -51,6 +55,13 @@ class PerceptionLabeling {
   PerceptionLabeling() = default;
   Status label(const Frame& frame, PointCloud& cloud_S, bool figure,
                const std::filesystem::path& frames_dir);
+  Expected<LabelFinisher> labelNetworkFirst(const Frame& frame, PointCloud& cloud_S, bool figure,
+                                            const std::filesystem::path& frames_dir);
+  [[nodiscard]] bool usesColorImage(const Frame& frame, const PointCloud& cloud_S) const;
+  /// Label weights, totals and the frame figure of one labelled frame.
+  Status record(std::size_t frame_index, const perception::CloudSegmentation& result,
+                PointCloud& cloud, bool color_path, bool figure,
+                const std::filesystem::path& frames_dir);
 
   std::unique_ptr<perception::Segmenter> segmenter_;
   perception::LabelMapping mapping_;

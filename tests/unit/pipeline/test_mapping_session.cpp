@@ -4,10 +4,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include "sonomap/io/seven_scenes.hpp"
 #include "sonomap/io/synthetic_scene.hpp"
 #include "sonomap/map/map_file.hpp"
 #include "sonomap/pipeline/checkpoint.hpp"
 #include "sonomap/pipeline/mapping_session.hpp"
+#include "sonomap/pipeline/perception_labeling.hpp"
+#include "support/shared_data.hpp"
 #include "support/small_office.hpp"
 
 namespace sonomap::pipeline {
@@ -222,6 +225,46 @@ TEST(MappingSession, BadConfigAndMismatchedResumeAreErrors) {
   ASSERT_FALSE(mismatched);
   EXPECT_NE(mismatched.error().message.find("resolution of 0.1 m"), std::string::npos)
       << mismatched.error().message;
+}
+
+// Offline with a staged labeler, the network of frame k + 1 runs in addFrame while frame k's CRF,
+// point labels and integration run on the session's thread; the map must be the one of the
+// stages one after the other, byte for byte, on real frames with the real network and CRF.
+TEST(MappingSession, OverlappedNetworkAndCrfGiveTheSequentialMap) {
+  SONOMAP_REQUIRE_SHARED(dataset, "data/7scenes-redkitchen");
+  SONOMAP_REQUIRE_SHARED(models_dir, "models");
+  auto source = io::SevenScenesSource::open(dataset);
+  ASSERT_TRUE(source) << source.error().message;
+  MapConfig::Perception perception;  // the default model, prior and CRF
+  auto labeling = PerceptionLabeling::create(perception, nullptr, {models_dir});
+  ASSERT_TRUE(labeling && *labeling) << (labeling ? "no model" : labeling.error().message);
+  map::MapOptions map_options;
+  map_options.resolution_m = 0.05;
+  const auto run = [&](bool staged) {
+    SessionOptions options;
+    if (staged) {
+      options.staged_labeler = (*labeling)->stagedLabeler();
+    } else {
+      options.labeler = (*labeling)->labeler();
+    }
+    MappingSession session(map::VoxelMap(map_options), options);
+    for (std::size_t p = 0; p < 4; ++p) EXPECT_TRUE(session.addFrame(frameAt(**source, p * 20)));
+    auto stats = session.finish();
+    EXPECT_TRUE(stats) << stats.error().message;
+    return map::serializeMap(session.map());
+  };
+  const std::size_t frames_before = (*labeling)->frames();
+  const std::string sequential = run(false);
+  const std::string overlapped = run(true);
+  EXPECT_EQ((*labeling)->frames(), frames_before + 8);  // both labelled every frame
+  EXPECT_EQ(overlapped, sequential);
+  // Labels reached the map (the comparison is not between two unlabelled maps).
+  auto m = map::deserializeMap(overlapped, "overlapped");
+  ASSERT_TRUE(m) << m.error().message;
+  std::size_t labelled = 0;
+  m->forEachOccupied(
+      [&](const map::VoxelView& v) { labelled += v.material() != kUnknownLabel ? 1 : 0; });
+  EXPECT_GT(labelled, 1000u);
 }
 
 }  // namespace
