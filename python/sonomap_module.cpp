@@ -148,24 +148,60 @@ py::array_t<T> newArray(std::vector<py::ssize_t> shape) {
   return py::array_t<T>(shape);
 }
 
-/// One memory area shared by the arrays of a large result (the capsule unmaps it once the last
+/// The most recently released result area, kept for the next result of about its size: its
+/// pages are already faulted in, so refilling them skips the kernel's zeroing of fresh pages
+/// (about a third of a 1 M-voxel voxels() call). One area of at most kSpareMaxBytes is kept; a
+/// mutex guards it (capsule destructors and voxels() both run with the GIL, but need not).
+struct SpareArea {
+  static constexpr std::size_t kSpareMaxBytes = std::size_t{512} << 20;
+  std::mutex mutex;
+  void* p = nullptr;
+  std::size_t bytes = 0;
+
+  static SpareArea& instance() {
+    static SpareArea* spare = new SpareArea();  // never destroyed: capsules may outlive statics
+    return *spare;
+  }
+  /// The kept area if it holds `bytes` without wasting more than a quarter; else nullptr.
+  std::pair<void*, std::size_t> take(std::size_t wanted) {
+    std::lock_guard lock(mutex);
+    if (p == nullptr || bytes < wanted || bytes - wanted > bytes / 4) return {nullptr, 0};
+    return {std::exchange(p, nullptr), std::exchange(bytes, 0)};
+  }
+  /// Keeps a released area (unmapping the one kept before), or unmaps it if too large.
+  void give(void* area, std::size_t size) {
+    std::pair<void*, std::size_t> drop{area, size};
+    if (size <= kSpareMaxBytes) {
+      std::lock_guard lock(mutex);
+      drop = {std::exchange(p, area), std::exchange(bytes, size)};
+    }
+    if (drop.first != nullptr) ::munmap(drop.first, drop.second);
+  }
+};
+
+/// One memory area shared by the arrays of a large result (the capsule releases it once the last
 /// array is gone), mapped up front in huge pages where the kernel offers them: a 1 M-voxel
-/// voxels() result is 62 MB, and faulting it in page by page from two filling threads took about
-/// twice as long as mapping it populated (measured on a 2-core VM).
+/// voxels() result is 66 MB, and faulting it in page by page from two filling threads took about
+/// twice as long as mapping it populated (measured on a 2-core VM). A released area is reused by
+/// the next result that fits it (SpareArea); every array element is written before it is seen.
 class ArrayArena {
  public:
   explicit ArrayArena(std::size_t bytes) : bytes_(std::max<std::size_t>(bytes, 1)) {
-    void* p = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-    if (p == MAP_FAILED) throw std::bad_alloc();
-    // Hints: kernels without transparent huge pages (or before Linux 5.14) ignore them, and the
-    // pages are then faulted in as the arrays are filled.
-    ::madvise(p, bytes_, MADV_HUGEPAGE);
-    ::madvise(p, bytes_, MADV_POPULATE_WRITE);
+    auto [p, size] = SpareArea::instance().take(bytes_);
+    if (p == nullptr) {
+      size = bytes_;
+      p = ::mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+      if (p == MAP_FAILED) throw std::bad_alloc();
+      // Hints: kernels without transparent huge pages (or before Linux 5.14) ignore them, and
+      // the pages are then faulted in as the arrays are filled.
+      ::madvise(p, size, MADV_HUGEPAGE);
+      ::madvise(p, size, MADV_POPULATE_WRITE);
+    }
     base_ = static_cast<std::byte*>(p);
-    const std::size_t size = bytes_;
+    bytes_ = size;
     owner_ = py::capsule(new std::pair<void*, std::size_t>(p, size), [](void* q) {
       auto* area = static_cast<std::pair<void*, std::size_t>*>(q);
-      ::munmap(area->first, area->second);
+      SpareArea::instance().give(area->first, area->second);
       delete area;
     });
   }

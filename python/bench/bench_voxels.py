@@ -7,7 +7,8 @@ Build a large map first, e.g. 930 k occupied among 16.7 M observed voxels:
     sonomap map ../shared/data/7scenes-redkitchen --no-labels --resolution 0.008 --no-renders \\
         --mesh none -o /tmp/big8mm
 The baseline, in the same process, is Map.stats() (one C++ walk over every observed voxel that
-only counts): voxels() does that walk plus writing seven arrays. Prints medians and the ratio."""
+only counts): voxels() does that walk plus writing seven arrays. Prints the first call, the median
+of repeated calls (each reusing the area the previous result released) and the ratio."""
 
 import argparse
 import statistics
@@ -33,10 +34,16 @@ def main() -> int:
     args = parser.parse_args()
     m = sonomap.load_map(args.map)
     s = m.stats()
+    # The first call maps fresh pages; later ones refill the area the previous result released.
+    start = time.perf_counter()
+    m.voxels()
+    first_ms = (time.perf_counter() - start) * 1e3
     voxels_ms = median_ms(m.voxels, args.repeat)
     stats_ms = median_ms(m.stats, args.repeat)
     print(f"{args.map}: {s['occupied_voxels']} occupied, {s['observed_voxels']} observed voxels")
-    print(f"Map.voxels()  median {voxels_ms:7.1f} ms over {args.repeat} runs")
+    print(f"Map.voxels()  first call {first_ms:7.1f} ms (fresh pages)")
+    print(f"Map.voxels()  median {voxels_ms:7.1f} ms over {args.repeat} runs (the previous "
+          f"result released)")
     print(f"Map.stats()   median {stats_ms:7.1f} ms (baseline: the library's walk, counting only)")
     print(f"ratio voxels / stats {voxels_ms / stats_ms:7.2f}")
     return 0

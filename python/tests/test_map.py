@@ -130,6 +130,27 @@ def test_cast_ray(cli_map_path):
         m.cast_ray(origin, [0, 0, 0], 1.0)
 
 
+def test_a_released_result_area_is_refilled_completely(cli_map_path):
+    # The next voxels() reuses the area of a released result (SpareArea): every element must be
+    # written again, and a result still alive must never be reused under its arrays.
+    m = sonomap.load_map(str(cli_map_path))
+    first = m.voxels()
+    reference = {k: a.copy() for k, a in first.items()}
+    for a in first.values():
+        a.fill(0xAB if a.dtype != np.float64 else -1.0)  # stale values a partial refill would show
+    address = first["centers"].__array_interface__["data"][0]
+    del first, a
+    gc.collect()
+    second = m.voxels()
+    assert second["centers"].__array_interface__["data"][0] == address  # the released area
+    for k, a in reference.items():
+        assert np.array_equal(second[k], a), k
+    third = m.voxels()  # the second is alive: another area
+    assert third["centers"].__array_interface__["data"][0] != address
+    for k, a in reference.items():
+        assert np.array_equal(third[k], a), k
+
+
 def test_arrays_outlive_the_map(cli_map_path):
     m = sonomap.load_map(str(cli_map_path))
     v = m.voxels()
