@@ -311,17 +311,22 @@ std::vector<ModelInfo> findModels(const std::vector<fs::path>& extra_dirs,
 
 Expected<ModelInfo> resolveModel(const std::string& name_or_path,
                                  const std::vector<fs::path>& extra_dirs) {
-  if (const auto plus = name_or_path.find('+'); plus != std::string::npos) {
-    std::vector<ModelInfo> members;
-    std::size_t start = 0;
-    while (start <= name_or_path.size()) {
+  if (name_or_path.find('+') != std::string::npos) {
+    // The syntax first, so "a+" is reported as such whether or not a is installed.
+    std::vector<std::string> parts;
+    for (std::size_t start = 0; start <= name_or_path.size();) {
       const std::size_t end = std::min(name_or_path.find('+', start), name_or_path.size());
-      const std::string part = name_or_path.substr(start, end - start);
-      if (part.empty()) return makeError("--model \"{}\": an empty ensemble member", name_or_path);
+      parts.push_back(name_or_path.substr(start, end - start));
+      if (parts.back().empty()) {
+        return makeError("--model \"{}\": an empty ensemble member", name_or_path);
+      }
+      start = end + 1;
+    }
+    std::vector<ModelInfo> members;
+    for (const std::string& part : parts) {
       auto member = resolveModel(part, extra_dirs);
       if (!member) return member.error();
       members.push_back(std::move(member).value());
-      start = end + 1;
     }
     return ensembleModelInfo(std::move(members));
   }

@@ -121,7 +121,8 @@ TEST(EnsembleSegmenter, ManifestOfTheRepoModels) {
   auto empty = resolveModel("mosaic_r3_scores+");
   ASSERT_FALSE(empty);
   EXPECT_NE(empty.error().message.find("an empty ensemble member"), std::string::npos);
-  auto unknown = resolveModel("mosaic_r3_scores+no_such_model");
+  // The first member that fails is reported (whether or not the models are installed).
+  auto unknown = resolveModel("no_such_model+mosaic_r3_scores");
   ASSERT_FALSE(unknown);
   EXPECT_NE(unknown.error().message.find("unknown model \"no_such_model\""), std::string::npos);
 }
