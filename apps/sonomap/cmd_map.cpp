@@ -70,7 +70,7 @@ void runMap(const MapArgs& args) {
   }
 
   const FrameRange requested = orFail(parseFrameRange(config.input.frames));
-  auto source = orFail(io::openDataset(args.dataset));
+  auto source = orFail(io::openDataset(args.dataset, config.input.bag));
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) fail(makeError("{}: cannot create output directory: {}", dir.string(), ec.message()));

@@ -73,5 +73,6 @@ void registerEvalCommands(CLI::App& app);       // eval labels
 void registerSimulateCommand(CLI::App& app);    // simulate
 void registerSimulateBench(CLI::App& bench);    // bench simulate
 void registerTraceCommand(CLI::App& app);       // trace
+void registerBagCommand(CLI::App& app);         // write-bag
 
 }  // namespace sonomap::app

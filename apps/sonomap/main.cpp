@@ -48,6 +48,7 @@ int main(int argc, char** argv) {
   sonomap::app::registerSimulateCommand(app);
   sonomap::app::registerSimulateBench(bench);
   sonomap::app::registerTraceCommand(app);
+  sonomap::app::registerBagCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

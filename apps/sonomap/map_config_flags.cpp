@@ -21,6 +21,15 @@ void option(CLI::App* cmd, ConfigFlags& args, const std::string& name, const std
     if (opt->count() > 0) c.*section.*field = *value;
   });
 }
+// A topic or frame name of input.bag.
+void bagOption(CLI::App* cmd, ConfigFlags& args, const std::string& name, const std::string& help,
+               std::string io::BagOptions::*field) {
+  auto value = std::make_shared<std::string>(MapConfig{}.input.bag.*field);
+  CLI::Option* opt = cmd->add_option(name, *value, help)->capture_default_str();
+  args.overrides.push_back([opt, value, field](MapConfig& c) {
+    if (opt->count() > 0) c.input.bag.*field = *value;
+  });
+}
 // A flag that sets a boolean config field to `to` when given.
 template <typename Section>
 void flag(CLI::App* cmd, ConfigFlags& args, const std::string& name, const std::string& help,
@@ -66,6 +75,17 @@ void addMapConfigOptions(CLI::App* cmd, ConfigFlags& a) {
          &MapConfig::Input::min_depth_m);
   option(cmd, a, "--max-depth", "Drop depth above this (m)", &MapConfig::input,
          &MapConfig::Input::max_depth_m);
+  bagOption(cmd, a, "--bag-depth-topic", "ROS bag: depth images (16UC1 mm or 32FC1 m)",
+            &io::BagOptions::depth_topic);
+  bagOption(cmd, a, "--bag-color-topic", "ROS bag: color images", &io::BagOptions::color_topic);
+  bagOption(cmd, a, "--bag-camera-info-topic", "ROS bag: camera_info of the depth images",
+            &io::BagOptions::camera_info_topic);
+  bagOption(cmd, a, "--bag-world-frame",
+            "ROS bag: TF frame of the poses (empty: the root of the sensor's TF tree)",
+            &io::BagOptions::world_frame);
+  bagOption(cmd, a, "--bag-sensor-frame",
+            "ROS bag: TF frame of the depth images (empty: their header.frame_id)",
+            &io::BagOptions::sensor_frame);
   option(cmd, a, "--resolution", "Voxel size (m)", &MapConfig::map, &MapConfig::Map::resolution_m);
   option(cmd, a, "--max-range", "Rays longer than this only clear space (m; <= 0: off)",
          &MapConfig::map, &MapConfig::Map::max_range_m);

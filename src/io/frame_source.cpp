@@ -4,6 +4,7 @@
 #include <string_view>
 #include <system_error>
 
+#include "sonomap/io/rosbag.hpp"
 #include "sonomap/io/seven_scenes.hpp"
 #include "sonomap/io/synthetic_scene.hpp"
 #include "sonomap/io/tum_rgbd.hpp"
@@ -35,15 +36,22 @@ Expected<std::unique_ptr<FrameSource>> openSyntheticOffice(std::string_view spec
 
 }  // namespace
 
-Expected<std::unique_ptr<FrameSource>> openDataset(const std::filesystem::path& folder) {
+Expected<std::unique_ptr<FrameSource>> openDataset(const std::filesystem::path& folder,
+                                                   const BagOptions& bag) {
   const std::string spec = folder.string();
   if (spec.starts_with(kSyntheticOffice)) return openSyntheticOffice(spec);
   std::error_code ec;
   if (!std::filesystem::exists(folder, ec)) {
     return makeError("{}: dataset folder does not exist", folder.string());
   }
+  if (looksLikeBag(folder) || folder.extension() == ".bag") {
+    auto source = BagSource::open(folder, bag);
+    if (!source) return source.error();
+    return std::unique_ptr<FrameSource>(std::move(*source));
+  }
   if (!std::filesystem::is_directory(folder, ec)) {
-    return makeError("{}: not a directory (a dataset is a folder)", folder.string());
+    return makeError("{}: not a directory (a dataset is a folder or a ROS .bag file)",
+                     folder.string());
   }
   // TUM first: its folders hold rgb/ and depth/ subfolders, never frame-*.depth.png files.
   if (looksLikeTum(folder)) {
@@ -64,7 +72,8 @@ Expected<std::unique_ptr<FrameSource>> openDataset(const std::filesystem::path& 
   return makeError(
       "{}: unrecognized dataset layout (expected 7-Scenes "
       "frame-NNNNNN.depth.png/.color.jpg/.pose.txt with "
-      "camera-intrinsics.txt, or TUM RGB-D rgb.txt + depth.txt + groundtruth.txt)",
+      "camera-intrinsics.txt, or TUM RGB-D rgb.txt + depth.txt + groundtruth.txt; or a ROS .bag "
+      "file)",
       folder.string());
 }
 

@@ -330,7 +330,12 @@ Expected<MapConfig> parseMapConfig(std::string_view yaml_text, const std::string
        {{"frames", text(c.input.frames)},
         {"stride_px", integer(c.input.stride_px)},
         {"min_depth_m", number(c.input.min_depth_m)},
-        {"max_depth_m", number(c.input.max_depth_m)}}},
+        {"max_depth_m", number(c.input.max_depth_m)},
+        {"bag_depth_topic", text(c.input.bag.depth_topic)},
+        {"bag_color_topic", text(c.input.bag.color_topic)},
+        {"bag_camera_info_topic", text(c.input.bag.camera_info_topic)},
+        {"bag_world_frame", text(c.input.bag.world_frame)},
+        {"bag_sensor_frame", text(c.input.bag.sensor_frame)}}},
       {"map",
        {{"resolution_m", number(c.map.resolution_m)},
         {"max_range_m", number(c.map.max_range_m)},
@@ -441,6 +446,13 @@ std::string mapConfigToYaml(const MapConfig& c) {
   out << YAML::Key << "stride_px" << YAML::Value << c.input.stride_px;
   out << YAML::Key << "min_depth_m" << YAML::Value << c.input.min_depth_m;
   out << YAML::Key << "max_depth_m" << YAML::Value << c.input.max_depth_m;
+  out << YAML::Key << "bag_depth_topic" << YAML::Value << c.input.bag.depth_topic;
+  out << YAML::Key << "bag_color_topic" << YAML::Value << c.input.bag.color_topic;
+  out << YAML::Key << "bag_camera_info_topic" << YAML::Value << c.input.bag.camera_info_topic;
+  out << YAML::Key << "bag_world_frame" << YAML::Value << YAML::DoubleQuoted
+      << c.input.bag.world_frame;
+  out << YAML::Key << "bag_sensor_frame" << YAML::Value << YAML::DoubleQuoted
+      << c.input.bag.sensor_frame;
   out << YAML::EndMap;
   out << YAML::Key << "map" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "resolution_m" << YAML::Value << c.map.resolution_m;

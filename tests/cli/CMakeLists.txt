@@ -29,3 +29,8 @@ set_tests_properties(Cli.Eval PROPERTIES LABELS cli TIMEOUT 600)
 add_test(NAME Cli.Simulate
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_simulate_cli.sh $<TARGET_FILE:sonomap>)
 set_tests_properties(Cli.Simulate PROPERTIES LABELS cli TIMEOUT 600)
+
+# sonomap write-bag and ROS bag input: maps from bags equal the datasets', bad bags (docs/datasets.md).
+add_test(NAME Cli.Bag
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_bag_cli.sh $<TARGET_FILE:sonomap> ${PROJECT_SOURCE_DIR}/../shared)
+set_tests_properties(Cli.Bag PROPERTIES LABELS cli TIMEOUT 600)

@@ -8,6 +8,7 @@
 
 #include "sonomap/core/error.hpp"
 #include "sonomap/core/frame.hpp"
+#include "sonomap/io/bag_options.hpp"
 
 namespace sonomap::io {
 
@@ -30,7 +31,8 @@ class FrameSource {
 /// Uses each reader's default options; a folder of neither layout is a clear error. The name
 /// `synthetic:office[:N]` (not a folder) opens the synthetic office seen along the robot path,
 /// N frames (default 300) of 640x480 with ground-truth categories (io/synthetic_scene.hpp).
+/// A ROS bag file (io/rosbag.hpp) is read with `bag`'s topics and frames.
 [[nodiscard]] Expected<std::unique_ptr<FrameSource>> openDataset(
-    const std::filesystem::path& folder);
+    const std::filesystem::path& folder, const BagOptions& bag = {});
 
 }  // namespace sonomap::io

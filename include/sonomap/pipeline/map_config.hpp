@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "sonomap/core/error.hpp"
+#include "sonomap/io/bag_options.hpp"
 
 namespace sonomap::pipeline {
 
@@ -30,6 +31,9 @@ struct MapConfig {
     int stride_px = 1;         ///< keep every K-th pixel in x and y
     double min_depth_m = 0.1;
     double max_depth_m = 4.0;
+    /// For a ROS bag: its topics and TF frames (keys bag_depth_topic, bag_color_topic,
+    /// bag_camera_info_topic, bag_world_frame, bag_sensor_frame).
+    io::BagOptions bag;
   } input;
 
   struct Map {
