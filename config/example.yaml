@@ -8,6 +8,12 @@ input:
   stride_px: 1         # keep every K-th pixel in x and y
   min_depth_m: 0.1     # depth outside [min, max] is dropped
   max_depth_m: 4.0
+  # A ROS bag (sonomap map recording.bag): its topics and TF frames; the defaults are TUM RGB-D's.
+  bag_depth_topic: /camera/depth/image            # sensor_msgs/Image, 16UC1 (mm) or 32FC1 (m)
+  bag_color_topic: /camera/rgb/image_color        # rgb8, bgr8, rgba8, bgra8, mono8
+  bag_camera_info_topic: /camera/rgb/camera_info  # the K of the depth images
+  bag_world_frame: ""    # TF frame of the poses; "": the root of the sensor frame's TF tree
+  bag_sensor_frame: ""   # TF frame of the depth images; "": their header.frame_id
 
 map:
   resolution_m: 0.05   # voxel edge

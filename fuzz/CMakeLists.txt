@@ -6,7 +6,7 @@
 #   - with -DSONOMAP_FUZZ=ON (clang only): fuzz_<name>, the libFuzzer binary (scripts/fuzz-smoke).
 
 # target name -> libraries it needs; the private include folder it reaches into (src/<module>).
-set(SONOMAP_FUZZ_TARGETS map_file obj ply tum_lists pose image_header label_image http_request)
+set(SONOMAP_FUZZ_TARGETS map_file obj ply tum_lists pose image_header label_image http_request rosbag)
 set(SONOMAP_FUZZ_map_file_DEPS Sonomap::map)
 set(SONOMAP_FUZZ_map_file_INCLUDE ${PROJECT_SOURCE_DIR}/src/map)
 set(SONOMAP_FUZZ_obj_DEPS Sonomap::export)
@@ -18,6 +18,7 @@ set(SONOMAP_FUZZ_pose_INCLUDE ${PROJECT_SOURCE_DIR}/src/io)
 set(SONOMAP_FUZZ_image_header_DEPS Sonomap::core)
 set(SONOMAP_FUZZ_label_image_DEPS Sonomap::io)
 set(SONOMAP_FUZZ_label_image_INCLUDE ${PROJECT_SOURCE_DIR}/src/io)
+set(SONOMAP_FUZZ_rosbag_DEPS Sonomap::io)
 set(SONOMAP_FUZZ_http_request_DEPS sonomap_http)  # apps/sonomap (exists when the CLI is built)
 # The config loader lands with the pipeline's map_config.cpp.
 if(EXISTS ${PROJECT_SOURCE_DIR}/src/pipeline/map_config.cpp)

@@ -96,3 +96,69 @@ put("map_config", "example.yaml",
     "  extent_m: [-10, -10, -2, 10, 10, 4]\nperception:\n  enabled: false\n  crf_mode: lab\n"
     "output:\n  mesh: obj\n  render_frames: [0, 10]\ncheckpoint:\n  every_frames: 25\n")
 put("map_config", "empty.yaml", "{}\n")
+
+
+def rosbag(compression, depth_encoding="16UC1"):
+    """A ROS bag 2.0 (src/io/rosbag_format.hpp) of one 4x3 RGB-D frame: /tf world -> camera,
+    depth, rgb8 color and camera_info, in one chunk (none or bz2), then index and chunk info."""
+    import bz2
+
+    def record(fields, data):
+        header = b"".join(struct.pack("<I", len(k) + 1 + len(v)) + k + b"=" + v for k, v in fields)
+        return struct.pack("<I", len(header)) + header + struct.pack("<I", len(data)) + data
+
+    def string(s):
+        return struct.pack("<I", len(s)) + s
+
+    def header(seq, frame):
+        return struct.pack("<III", seq, 1, 500000000) + string(frame)
+
+    u32, time = (lambda v: struct.pack("<I", v)), struct.pack("<II", 1, 500000000)
+    types = [(b"/tf", b"tf2_msgs/TFMessage", b"94810edda583a504dfda3829e70d7eec"),
+             (b"/camera/depth/image", b"sensor_msgs/Image", b"060021388200f6f0f447d0fcd9c64743"),
+             (b"/camera/rgb/image_color", b"sensor_msgs/Image", b"060021388200f6f0f447d0fcd9c64743"),
+             (b"/camera/rgb/camera_info", b"sensor_msgs/CameraInfo", b"c9a58c1b0b154e0e6da7578cb991d214")]
+    depth_px = (struct.pack("<12H", *range(1000, 1012)) if depth_encoding == "16UC1"
+                else struct.pack("<12f", *[1.0 + 0.01 * i for i in range(12)]))
+    messages = [
+        u32(1) + header(0, b"world") + string(b"camera") + struct.pack("<7d", 0, 0, 1, 0, 0, 0, 1),
+        header(0, b"camera") + u32(3) + u32(4) + string(depth_encoding.encode()) + b"\0" +
+        u32(len(depth_px) // 3) + string(depth_px),
+        header(0, b"camera") + u32(3) + u32(4) + string(b"rgb8") + b"\0" + u32(12) +
+        string(bytes(range(36))),
+        header(0, b"camera") + u32(3) + u32(4) + string(b"plumb_bob") + u32(0) +
+        struct.pack("<9d", 4, 0, 1.5, 0, 4, 1, 0, 0, 1) + struct.pack("<9d", 1, 0, 0, 0, 1, 0, 0, 0, 1) +
+        struct.pack("<12d", 4, 0, 1.5, 0, 0, 4, 1, 0, 0, 0, 1, 0) + b"\0" * 25,
+    ]
+    connections = [record([(b"op", b"\x07"), (b"conn", u32(i)), (b"topic", t)],
+                          b"".join(struct.pack("<I", len(k) + 1 + len(v)) + k + b"=" + v
+                                   for k, v in [(b"topic", t), (b"type", ty), (b"md5sum", md5),
+                                                (b"message_definition", b"")]))
+                   for i, (t, ty, md5) in enumerate(types)]
+    chunk, offsets = b"", []
+    for i, m in enumerate(messages):
+        chunk += connections[i]
+        offsets.append(len(chunk))
+        chunk += record([(b"op", b"\x02"), (b"conn", u32(i)), (b"time", time)], m)
+    stored = bz2.compress(chunk, 9) if compression == "bz2" else chunk
+    body = record([(b"op", b"\x05"), (b"compression", compression.encode()), (b"size", u32(len(chunk)))],
+                  stored)
+    chunk_pos = 13 + 4096
+    for i, off in enumerate(offsets):
+        body += record([(b"op", b"\x04"), (b"ver", u32(1)), (b"conn", u32(i)), (b"count", u32(1))],
+                       time + u32(off))
+    index_pos = chunk_pos + len(body)
+    body += b"".join(connections)
+    body += record([(b"op", b"\x06"), (b"ver", u32(1)), (b"chunk_pos", struct.pack("<Q", chunk_pos)),
+                    (b"start_time", time), (b"end_time", time), (b"count", u32(4))],
+                   b"".join(u32(i) + u32(1) for i in range(4)))
+    fields = [(b"op", b"\x03"), (b"index_pos", struct.pack("<Q", index_pos)), (b"conn_count", u32(4)),
+              (b"chunk_count", u32(1))]
+    head = b"".join(struct.pack("<I", len(k) + 1 + len(v)) + k + b"=" + v for k, v in fields)
+    bag_header = record(fields, b" " * (4096 - 8 - len(head)))
+    return b"#ROSBAG V2.0\n" + bag_header + body
+
+
+put("rosbag", "plain.bag", rosbag("none"))
+put("rosbag", "bz2.bag", rosbag("bz2"))
+put("rosbag", "float_depth.bag", rosbag("none", "32FC1"))

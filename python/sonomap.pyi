@@ -133,7 +133,12 @@ class Dataset(Sequence[Frame]):
     @property
     def description(self) -> str: ...
 
-def open_dataset(path: str) -> Dataset: ...
+def open_dataset(path: str, *, depth_topic: str = "/camera/depth/image",
+                 color_topic: str = "/camera/rgb/image_color",
+                 camera_info_topic: str = "/camera/rgb/camera_info", world_frame: str = "",
+                 sensor_frame: str = "") -> Dataset:
+    """A dataset folder (7-Scenes, TUM RGB-D), a ROS bag (topics and TF frames as keywords) or
+    'synthetic:office[:N]'."""
 
 class Session:
     """One mapping run of `sonomap map` (config, perception chain, real-time worker, guards,

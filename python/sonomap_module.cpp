@@ -1115,8 +1115,24 @@ PYBIND11_MODULE(sonomap, m) {
 
   m.def(
       "open_dataset",
-      [](const std::string& path) { return Dataset{unwrap(io::openDataset(path))}; }, "path"_a,
-      "Opens a dataset folder (7-Scenes, TUM RGB-D) or 'synthetic:office[:N]' (as the CLI).");
+      [](const std::string& path, const std::string& depth_topic, const std::string& color_topic,
+         const std::string& camera_info_topic, const std::string& world_frame,
+         const std::string& sensor_frame) {
+        io::BagOptions bag;
+        bag.depth_topic = depth_topic;
+        bag.color_topic = color_topic;
+        bag.camera_info_topic = camera_info_topic;
+        bag.world_frame = world_frame;
+        bag.sensor_frame = sensor_frame;
+        return Dataset{unwrap(io::openDataset(path, bag))};
+      },
+      "path"_a, py::kw_only(), "depth_topic"_a = io::BagOptions{}.depth_topic,
+      "color_topic"_a = io::BagOptions{}.color_topic,
+      "camera_info_topic"_a = io::BagOptions{}.camera_info_topic, "world_frame"_a = "",
+      "sensor_frame"_a = "",
+      "Opens a dataset folder (7-Scenes, TUM RGB-D), a ROS bag (the keywords name its topics and "
+      "TF frames; empty frames: the root of the sensor's TF tree, the depth images' frame_id) or "
+      "'synthetic:office[:N]' (as the CLI).");
 
   py::class_<PySegmenter>(m, "Segmenter",
                           "A segmentation network (sonomap models list) mapping pixels to the 8 "

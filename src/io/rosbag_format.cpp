@@ -167,40 +167,66 @@ std::string offsetText(const std::filesystem::path& path, std::uint64_t offset) 
   return fmt::format("{}: byte {}", path.string(), offset);
 }
 
+/// Grows `out` (when full) towards `size`: a chunk's stated size is only trusted as far as its
+/// data decompresses, so a damaged header cannot make the reader allocate a gigabyte up front.
+void growOutput(std::vector<std::uint8_t>& out, std::size_t used, std::uint32_t size) {
+  if (used < out.size() || out.size() >= size) return;
+  out.resize(std::min<std::size_t>(size, std::max<std::size_t>(2 * out.size(), 1u << 20)));
+}
+
 Expected<std::vector<std::uint8_t>> decompress(BagCompression compression,
                                                std::span<const std::uint8_t> stored,
                                                std::uint32_t size, const std::string& where) {
-  std::vector<std::uint8_t> out(size);
   if (compression == BagCompression::kNone) {
     if (stored.size() != size) {
       return makeError("{}: plain chunk holds {} bytes but says {}", where, stored.size(), size);
     }
-    std::copy(stored.begin(), stored.end(), out.begin());
-    return out;
+    return std::vector<std::uint8_t>(stored.begin(), stored.end());
   }
+  std::vector<std::uint8_t> out(std::min<std::size_t>(size, 1u << 20));
+  std::size_t used = 0;
+  const auto sizeError = [&](const char* codec, const char* state) {
+    return makeError("{}: {} chunk does not decompress to its {} bytes ({})", where, codec, size,
+                     state);
+  };
   if (compression == BagCompression::kBz2) {
-    unsigned int out_size = size;
-    // bzip2's API takes non-const buffers; it does not write the source.
-    const int rc =
-        BZ2_bzBuffToBuffDecompress(reinterpret_cast<char*>(out.data()), &out_size,
-                                   const_cast<char*>(reinterpret_cast<const char*>(stored.data())),
-                                   static_cast<unsigned int>(stored.size()), 0, 0);
-    if (rc != BZ_OK || out_size != size) {
-      return makeError("{}: bz2 chunk does not decompress to its {} bytes (bzip2 error {})", where,
-                       size, rc);
+    bz_stream stream{};
+    if (BZ2_bzDecompressInit(&stream, 0, 0) != BZ_OK) {
+      return makeError("{}: cannot start bzip2 decompression", where);
     }
+    // bzip2's API takes a non-const input; it does not write it.
+    stream.next_in = const_cast<char*>(reinterpret_cast<const char*>(stored.data()));
+    stream.avail_in = static_cast<unsigned int>(stored.size());
+    int rc = BZ_OK;
+    while (rc == BZ_OK) {
+      growOutput(out, used, size);
+      stream.next_out = reinterpret_cast<char*>(out.data() + used);
+      stream.avail_out = static_cast<unsigned int>(out.size() - used);
+      const unsigned int in_before = stream.avail_in;
+      rc = BZ2_bzDecompress(&stream);
+      const std::size_t produced = out.size() - stream.avail_out - used;
+      used += produced;
+      // No progress: the input ended early, or the stream holds more than `size` bytes.
+      if (rc == BZ_OK && produced == 0 && stream.avail_in == in_before) rc = BZ_UNEXPECTED_EOF;
+    }
+    BZ2_bzDecompressEnd(&stream);
+    if (rc != BZ_STREAM_END) {
+      return makeError("{}: bz2 chunk is corrupt or cut off (bzip2 error {})", where, rc);
+    }
+    if (used != size) return sizeError("bz2", fmt::format("{} bytes", used).c_str());
     return out;
   }
   LZ4F_dctx* ctx = nullptr;
   if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) {
     return makeError("{}: cannot create an lz4 decompression context", where);
   }
-  std::size_t in_pos = 0, out_pos = 0;
+  std::size_t in_pos = 0;
   std::size_t hint = 1;
   while (hint != 0 && in_pos < stored.size()) {
+    growOutput(out, used, size);
     std::size_t in_size = stored.size() - in_pos;
-    std::size_t out_left = out.size() - out_pos;
-    hint = LZ4F_decompress(ctx, out.data() + out_pos, &out_left, stored.data() + in_pos, &in_size,
+    std::size_t out_size = out.size() - used;
+    hint = LZ4F_decompress(ctx, out.data() + used, &out_size, stored.data() + in_pos, &in_size,
                            nullptr);
     if (LZ4F_isError(hint)) {
       const std::string reason = LZ4F_getErrorName(hint);
@@ -208,14 +234,12 @@ Expected<std::vector<std::uint8_t>> decompress(BagCompression compression,
       return makeError("{}: lz4 chunk is corrupt ({})", where, reason);
     }
     in_pos += in_size;
-    out_pos += out_left;
-    if (in_size == 0 && out_left == 0) break;  // no progress: more output than stated
+    used += out_size;
+    if (in_size == 0 && out_size == 0) break;  // no progress: it holds more than `size` bytes
   }
   LZ4F_freeDecompressionContext(ctx);
-  if (hint != 0 || out_pos != size) {
-    return makeError("{}: lz4 chunk does not decompress to its {} bytes ({} bytes, {})", where,
-                     size, out_pos, hint != 0 ? "cut off" : "complete");
-  }
+  if (hint != 0) return sizeError("lz4", "cut off");
+  if (used != size) return sizeError("lz4", fmt::format("{} bytes", used).c_str());
   return out;
 }
 

@@ -4,6 +4,7 @@
 // bags and wrong topics are clear errors naming the file.
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -129,6 +130,34 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Combine(::testing::Values(BagCompression::kNone, BagCompression::kBz2,
                                          BagCompression::kLz4),
                        ::testing::Values(BagDepthEncoding::k32FC1, BagDepthEncoding::k16UC1)));
+
+// Full-size frames: chunks of megabytes that compress well, so the reader grows its buffer as
+// the chunk decompresses (it never trusts the stated size for the allocation up front).
+TEST(RosbagRoundTripLarge, SyntheticOfficeFramesReadBackUnchanged) {
+  auto office = openDataset("synthetic:office:2");
+  ASSERT_TRUE(office) << office.error().message;
+  for (BagCompression compression : {BagCompression::kBz2, BagCompression::kLz4}) {
+    const fs::path bag = tempPath("office.bag");
+    BagWriteOptions options;
+    options.compression = compression;
+    ASSERT_TRUE(writeBag(**office, bag, options));
+    auto source = BagSource::open(bag);
+    ASSERT_TRUE(source) << source.error().message;
+    ASSERT_EQ((*source)->size(), 2u);
+    for (std::size_t i = 0; i < 2; ++i) {
+      const Frame expected = *(*office)->read(i);
+      const Frame frame = *(*source)->read(i);
+      ASSERT_EQ(frame.depth_m.width(), 640);
+      EXPECT_EQ(std::memcmp(frame.depth_m.data(), expected.depth_m.data(),
+                            expected.depth_m.size() * sizeof(float)),
+                0);
+      EXPECT_EQ(std::memcmp(frame.color.data(), expected.color.data(), expected.color.size() * 3),
+                0);
+      EXPECT_TRUE(frame.T_W_S.isApprox(expected.T_W_S, 1e-12));
+    }
+    fs::remove_all(bag.parent_path());
+  }
+}
 
 /// A bag laid out like TUM RGB-D's, written message by message.
 struct TumLikeBag {
