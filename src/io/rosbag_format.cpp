@@ -381,8 +381,10 @@ Status scanBag(const std::filesystem::path& path, const BagMessageVisitor& visit
   in.read(magic.data(), static_cast<std::streamsize>(magic.size()));
   if (!in || magic != kMagic) {
     if (in && magic.starts_with("#ROSBAG V")) {
-      return makeError("{}: ROS bag format {}; only 2.0 is read (convert it with `rosbag fix`)",
-                       path.string(), magic.substr(9, magic.find('\n') - 9));
+      return makeError(
+          "{}: ROS bag format {}; only 2.0 is read (rewrite it as 2.0 with `rosbag filter {} "
+          "new.bag True`)",
+          path.string(), magic.substr(9, magic.find('\n') - 9), path.string());
     }
     return makeError("{}: not a ROS bag (it does not start with '#ROSBAG V2.0')", path.string());
   }
