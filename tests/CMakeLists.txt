@@ -33,3 +33,11 @@ add_test(NAME Package.InstallAndConsume
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/test_install.sh ${PROJECT_BINARY_DIR}
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CXX_COMPILER} "${CMAKE_CXX_FLAGS}")
 set_tests_properties(Package.InstallAndConsume PROPERTIES LABELS package TIMEOUT 600)
+
+# The ROS 1 node against a real rosmaster and rospy publishers (docs/ros.md).
+if(SONOMAP_ROS)
+  add_test(NAME Ros.Node
+    COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/ros)
+  set_tests_properties(Ros.Node PROPERTIES LABELS ros TIMEOUT 900
+    ENVIRONMENT "SONOMAP_ROS_NODE=$<TARGET_FILE:sonomap_ros>;SONOMAP_CLI=$<TARGET_FILE:sonomap>")
+endif()

@@ -13,6 +13,7 @@
 #include "ros_messages.hpp"
 #include "rosbag_format.hpp"
 #include "sonomap/core/atomic_file.hpp"
+#include "sonomap/io/ros_image.hpp"
 #include "sonomap/io/rosbag.hpp"
 #include "sonomap/io/tum_rgbd.hpp"
 
@@ -360,69 +361,8 @@ Expected<std::unique_ptr<BagSource>> BagSource::open(const std::filesystem::path
 
 namespace {
 
-Expected<Image<float>> depthFromMessage(const detail::RosImage& m, const std::string& where) {
-  const bool mm = m.encoding == "16UC1" || m.encoding == "mono16";
-  if (!mm && m.encoding != "32FC1") {
-    return makeError("{}: depth encoding '{}' (16UC1 in millimetres or 32FC1 in metres)", where,
-                     m.encoding);
-  }
-  const std::size_t bytes_per_px = mm ? 2 : 4;
-  if (m.is_bigendian != 0) return makeError("{}: big-endian depth is not supported", where);
-  if (m.width == 0 || m.height == 0 || m.width > detail::kMaxFrameSidePx ||
-      m.height > detail::kMaxFrameSidePx || m.step < m.width * bytes_per_px) {
-    return makeError("{}: depth image is {}x{} with step {} (bad size)", where, m.width, m.height,
-                     m.step);
-  }
-  Image<float> depth(static_cast<int>(m.width), static_cast<int>(m.height));
-  for (std::uint32_t y = 0; y < m.height; ++y) {
-    const std::uint8_t* row = m.data.data() + std::size_t{y} * m.step;
-    for (std::uint32_t x = 0; x < m.width; ++x) {
-      float z = 0.0f;
-      if (mm) {
-        std::uint16_t raw;
-        std::memcpy(&raw, row + 2 * x, 2);
-        z = static_cast<float>(raw) * 0.001f;
-      } else {
-        std::memcpy(&z, row + 4 * x, 4);
-        if (!std::isfinite(z) || z < 0.0f) z = 0.0f;  // REP 118: NaN is no return, inf too far
-      }
-      depth(static_cast<int>(x), static_cast<int>(y)) = z;
-    }
-  }
-  return depth;
-}
-
-Expected<Image<Rgb8>> colorFromMessage(const detail::RosImage& m, const std::string& where) {
-  struct Layout {
-    const char* name;
-    int channels, r, g, b;
-  };
-  static constexpr Layout kLayouts[] = {{"rgb8", 3, 0, 1, 2},  {"bgr8", 3, 2, 1, 0},
-                                        {"rgba8", 4, 0, 1, 2}, {"bgra8", 4, 2, 1, 0},
-                                        {"mono8", 1, 0, 0, 0}, {"8UC3", 3, 2, 1, 0}};
-  const Layout* layout = nullptr;
-  for (const Layout& l : kLayouts) {
-    if (m.encoding == l.name) layout = &l;
-  }
-  if (layout == nullptr) {
-    return makeError("{}: color encoding '{}' (rgb8, bgr8, rgba8, bgra8, mono8)", where,
-                     m.encoding);
-  }
-  const auto channels = static_cast<std::uint32_t>(layout->channels);
-  if (m.width == 0 || m.height == 0 || m.width > detail::kMaxFrameSidePx ||
-      m.height > detail::kMaxFrameSidePx || m.step < m.width * channels) {
-    return makeError("{}: color image is {}x{} with step {} (bad size)", where, m.width, m.height,
-                     m.step);
-  }
-  Image<Rgb8> color(static_cast<int>(m.width), static_cast<int>(m.height));
-  for (std::uint32_t y = 0; y < m.height; ++y) {
-    const std::uint8_t* row = m.data.data() + std::size_t{y} * m.step;
-    for (std::uint32_t x = 0; x < m.width; ++x) {
-      const std::uint8_t* p = row + x * channels;
-      color(static_cast<int>(x), static_cast<int>(y)) = {p[layout->r], p[layout->g], p[layout->b]};
-    }
-  }
-  return color;
+RosImageView viewOf(const detail::RosImage& m) {
+  return {m.width, m.height, m.encoding, m.is_bigendian != 0, m.step, m.data};
 }
 
 }  // namespace
@@ -439,13 +379,13 @@ Expected<Frame> BagSource::read(std::size_t position) const {
                                               o.depth_topic, entry.depth.message_index);
   auto depth_msg = impl_->image(entry.depth, o.depth_topic, bytes);
   if (!depth_msg) return depth_msg.error();
-  auto depth = depthFromMessage(*depth_msg, depth_where);
+  auto depth = depthFromRosImage(viewOf(*depth_msg), depth_where);
   if (!depth) return depth.error();
   auto color_msg = impl_->image(entry.color, o.color_topic, bytes);
   if (!color_msg) return color_msg.error();
   const std::string color_where = fmt::format("{}: {} message {}", impl_->bag.string(),
                                               o.color_topic, entry.color.message_index);
-  auto color = colorFromMessage(*color_msg, color_where);
+  auto color = colorFromRosImage(viewOf(*color_msg), color_where);
   if (!color) return color.error();
   if (color->width() != depth->width() || color->height() != depth->height()) {
     return makeError("{}: color image is {}x{} but the depth image ({}) is {}x{}", color_where,
