@@ -324,3 +324,28 @@ def test_labelled_map_and_acoustics_with_the_default_network(master, tmp_path):
     subprocess.run([CLI, "map", str(bag), "-o", str(cli_dir), "--no-renders"], check=True,
                    capture_output=True)
     assert (out_dir / "map.smap").read_bytes() == (cli_dir / "map.smap").read_bytes()
+
+
+def test_approximate_sync_pairs_images_a_few_ms_apart(master, office_bag, tmp_path):
+    # A real sensor stamps depth and color apart; the default policy pairs them within 20 ms.
+    node = Node(master, "sonomap_approx", {
+        "save_on_exit": False, "realtime": {"enabled": False}, "perception": {"enabled": False},
+    }, tmp_path)
+    node.wait_ready()
+    pubs = publishers()
+    wait_connected(pubs.values(), node)
+    frames = bag_frames(office_bag)
+    for tf, depth, color, info in frames:
+        color.header.stamp += rospy.Duration(0.007)
+        info.header.stamp = color.header.stamp
+        pubs["/tf"].publish(tf)
+        time.sleep(0.05)
+        pubs["/camera/depth/image"].publish(depth)
+        pubs["/camera/rgb/image_color"].publish(color)
+        pubs["/camera/rgb/camera_info"].publish(info)
+        time.sleep(0.2)
+    # ApproximateTime emits a set once a later message shows it is the best one: all but the
+    # last frame, or all of them.
+    wait_for(lambda: node.status["frames_added"] >= len(frames) - 1, 60, "the paired frames")
+    assert node.status["skipped_bad"] == 0 and node.status["skipped_no_pose"] == 0
+    assert node.stop() == 0, node.output()
