@@ -291,6 +291,21 @@ Expected<BagConnection> parseConnection(const Fields& header, std::span<const st
   return c;
 }
 
+/// Passes a message record (its header and bytes, found at `location`) to `visit`.
+Status visitMessage(const Fields& header, const std::map<std::uint32_t, BagConnection>& connections,
+                    const BagMessageLocation& location, std::span<const std::uint8_t> data,
+                    const std::string& at, const BagMessageVisitor& visit) {
+  auto id = header.u32("conn");
+  if (!id) return id.error();
+  auto time = header.timeNs("time");
+  if (!time) return time.error();
+  const auto c = connections.find(*id);
+  if (c == connections.end()) {
+    return makeError("{}: message on connection {} before its connection record", at, *id);
+  }
+  return visit(c->second, *time, location, data);
+}
+
 /// The records of a decompressed chunk: connections and messages.
 Status scanChunk(std::span<const std::uint8_t> chunk, const BagMessageLocation& base,
                  const std::string& where, std::map<std::uint32_t, BagConnection>& connections,
@@ -318,18 +333,12 @@ Status scanChunk(std::span<const std::uint8_t> chunk, const BagMessageLocation& 
       if (!c) return c.error();
       connections[c->id] = std::move(*c);
     } else if (*op == kOpMessage) {
-      auto id = header->u32("conn");
-      if (!id) return id.error();
-      auto time = header->timeNs("time");
-      if (!time) return time.error();
-      const auto c = connections.find(*id);
-      if (c == connections.end()) {
-        return makeError("{}: message on connection {} before its connection record", at, *id);
-      }
       BagMessageLocation location = base;
       location.offset = static_cast<std::uint32_t>(data_pos);
       location.size = data_len;
-      if (Status s = visit(c->second, *time, location, data); !s) return s;
+      if (Status st = visitMessage(*header, connections, location, data, at, visit); !st) {
+        return st;
+      }
     } else {
       return makeError("{}: record op {:#04x} inside a chunk (only connections and messages)", at,
                        *op);
@@ -440,16 +449,11 @@ Status scanBag(const std::filesystem::path& path, const BagMessageVisitor& visit
       // Outside a chunk (not written by rosbag 2.0, but legal): the message is its own "chunk".
       auto data = readAt(in, data_pos, data_len, path);
       if (!data) return data.error();
-      BagMessageLocation location{data_pos, data_len, data_len, BagCompression::kNone, 0, data_len};
-      auto id = header->u32("conn");
-      if (!id) return id.error();
-      auto time = header->timeNs("time");
-      if (!time) return time.error();
-      const auto c = connections.find(*id);
-      if (c == connections.end()) {
-        return makeError("{}: message on connection {} before its connection record", at, *id);
+      const BagMessageLocation location{data_pos, data_len, data_len, BagCompression::kNone,
+                                        0,        data_len};
+      if (Status st = visitMessage(*header, connections, location, *data, at, visit); !st) {
+        return st;
       }
-      if (Status s = visit(c->second, *time, location, *data); !s) return s;
     } else if (*op != kOpBagHeader && *op != kOpIndex && *op != kOpChunkInfo) {
       return makeError("{}: unknown record op {:#04x}", at, *op);
     }

@@ -141,6 +141,16 @@ def publishers():
     return pubs
 
 
+def publish_frame(pubs, frame):
+    """One frame as a driver sends it: its TF first, then depth, color and camera_info."""
+    tf, depth, color, info = frame
+    pubs["/tf"].publish(tf)
+    time.sleep(0.05)
+    pubs["/camera/depth/image"].publish(depth)
+    pubs["/camera/rgb/image_color"].publish(color)
+    pubs["/camera/rgb/camera_info"].publish(info)
+
+
 def wait_connected(pubs, node):
     """Until `node` itself is subscribed to each publisher (rospy keeps one publisher per topic in
     this process, so connections of an earlier node may still be counted)."""
@@ -166,12 +176,8 @@ def test_node_maps_published_frames_like_the_cli(master, office_bag, tmp_path):
     clouds, markers = [], []
     rospy.Subscriber("/sonomap/voxels", PointCloud2, clouds.append)
     rospy.Subscriber("/sonomap/markers", MarkerArray, markers.append)
-    for k, (tf, depth, color, info) in enumerate(bag_frames(office_bag)):
-        pubs["/tf"].publish(tf)
-        time.sleep(0.05)
-        pubs["/camera/depth/image"].publish(depth)
-        pubs["/camera/rgb/image_color"].publish(color)
-        pubs["/camera/rgb/camera_info"].publish(info)
+    for k, frame in enumerate(bag_frames(office_bag)):
+        publish_frame(pubs, frame)
         wait_for(lambda: node.status["frames_received"] == k + 1, 60, f"frame {k}")
     assert node.status == {"frames_received": FRAMES, "frames_added": FRAMES, "skipped_no_pose": 0,
                            "skipped_bad": 0, "error": ""}, node.output()
@@ -210,12 +216,7 @@ def test_reset_clears_the_map_and_the_counts(master, office_bag, tmp_path):
     node.wait_ready()
     pubs = publishers()
     wait_connected(pubs.values(), node)
-    tf, depth, color, info = bag_frames(office_bag)[0]
-    pubs["/tf"].publish(tf)
-    time.sleep(0.05)
-    for topic, msg in (("/camera/depth/image", depth), ("/camera/rgb/image_color", color),
-                       ("/camera/rgb/camera_info", info)):
-        pubs[topic].publish(msg)
+    publish_frame(pubs, bag_frames(office_bag)[0])
     wait_for(lambda: node.status["frames_added"] == 1, 60, "one frame")
     reset = rospy.ServiceProxy("/sonomap_reset/reset", Trigger)()
     assert reset.success and reset.message == "map cleared"
@@ -309,12 +310,8 @@ def test_labelled_map_and_acoustics_with_the_default_network(master, tmp_path):
     wait_connected(pubs.values(), node)
     acoustics = []
     rospy.Subscriber("/sonomap_labels/acoustics", String, acoustics.append)
-    for k, (tf, depth, color, info) in enumerate(bag_frames(bag)):
-        pubs["/tf"].publish(tf)
-        time.sleep(0.05)
-        pubs["/camera/depth/image"].publish(depth)
-        pubs["/camera/rgb/image_color"].publish(color)
-        pubs["/camera/rgb/camera_info"].publish(info)
+    for k, frame in enumerate(bag_frames(bag)):
+        publish_frame(pubs, frame)
         wait_for(lambda: node.status["frames_received"] == k + 1, 120, f"frame {k}")
     wait_for(lambda: acoustics, 60, "the acoustic report")
     report = json.loads(acoustics[-1].data)
@@ -338,11 +335,7 @@ def test_approximate_sync_pairs_images_a_few_ms_apart(master, office_bag, tmp_pa
     for tf, depth, color, info in frames:
         color.header.stamp += rospy.Duration(0.007)
         info.header.stamp = color.header.stamp
-        pubs["/tf"].publish(tf)
-        time.sleep(0.05)
-        pubs["/camera/depth/image"].publish(depth)
-        pubs["/camera/rgb/image_color"].publish(color)
-        pubs["/camera/rgb/camera_info"].publish(info)
+        publish_frame(pubs, (tf, depth, color, info))
         time.sleep(0.2)
     # ApproximateTime emits a set once a later message shows it is the best one: all but the
     # last frame, or all of them.
