@@ -56,9 +56,8 @@ def wait_for(predicate, timeout_s, what):
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
 
-@pytest.fixture(scope="module")
-def master(tmp_path_factory):
-    home = tmp_path_factory.mktemp("ros_home")
+def start_master(home):
+    """A rosmaster on a free port, this process's rospy node on it; (env for the node, process)."""
     uri = f"http://127.0.0.1:{free_port()}"
     env = dict(os.environ, ROS_MASTER_URI=uri, ROS_HOME=str(home), ROS_LOG_DIR=str(home / "log"),
                ROS_IP="127.0.0.1")
@@ -67,6 +66,12 @@ def master(tmp_path_factory):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wait_for(lambda: rosgraph.is_master_online(uri), 30, "rosmaster")
     rospy.init_node("sonomap_test", anonymous=True, disable_signals=True)
+    return env, proc
+
+
+@pytest.fixture(scope="module")
+def master(tmp_path_factory):
+    env, proc = start_master(tmp_path_factory.mktemp("ros_home"))
     yield env
     rospy.signal_shutdown("tests done")
     proc.terminate()
