@@ -9,6 +9,26 @@
 
 namespace sonomap::io {
 
+namespace {
+
+/// The size checks both image kinds share: sides within kMaxFrameSidePx, a step that holds a
+/// row, data that holds every row. `kind` is "depth" or "color" in the message.
+Status checkImageLayout(const RosImageView& m, std::size_t bytes_per_px, const char* kind,
+                        const std::string& where) {
+  if (m.width == 0 || m.height == 0 || m.width > detail::kMaxFrameSidePx ||
+      m.height > detail::kMaxFrameSidePx || m.step < m.width * bytes_per_px) {
+    return makeError("{}: {} image is {}x{} with step {} (bad size)", where, kind, m.width,
+                     m.height, m.step);
+  }
+  if (m.data.size() < std::size_t{m.step} * m.height) {
+    return makeError("{}: {} image data has {} bytes, less than step {} x height {}", where, kind,
+                     m.data.size(), m.step, m.height);
+  }
+  return {};
+}
+
+}  // namespace
+
 Expected<Image<float>> depthFromRosImage(const RosImageView& m, const std::string& where) {
   const bool mm = m.encoding == "16UC1" || m.encoding == "mono16";
   if (!mm && m.encoding != "32FC1") {
@@ -17,15 +37,7 @@ Expected<Image<float>> depthFromRosImage(const RosImageView& m, const std::strin
   }
   const std::size_t bytes_per_px = mm ? 2 : 4;
   if (m.big_endian) return makeError("{}: big-endian depth is not supported", where);
-  if (m.width == 0 || m.height == 0 || m.width > detail::kMaxFrameSidePx ||
-      m.height > detail::kMaxFrameSidePx || m.step < m.width * bytes_per_px) {
-    return makeError("{}: depth image is {}x{} with step {} (bad size)", where, m.width, m.height,
-                     m.step);
-  }
-  if (m.data.size() < std::size_t{m.step} * m.height) {
-    return makeError("{}: depth image data has {} bytes, less than step {} x height {}", where,
-                     m.data.size(), m.step, m.height);
-  }
+  if (Status s = checkImageLayout(m, bytes_per_px, "depth", where); !s) return s.error();
   Image<float> depth(static_cast<int>(m.width), static_cast<int>(m.height));
   for (std::uint32_t y = 0; y < m.height; ++y) {
     const std::uint8_t* row = m.data.data() + std::size_t{y} * m.step;
@@ -62,15 +74,7 @@ Expected<Image<Rgb8>> colorFromRosImage(const RosImageView& m, const std::string
                      m.encoding);
   }
   const auto channels = static_cast<std::uint32_t>(layout->channels);
-  if (m.width == 0 || m.height == 0 || m.width > detail::kMaxFrameSidePx ||
-      m.height > detail::kMaxFrameSidePx || m.step < m.width * channels) {
-    return makeError("{}: color image is {}x{} with step {} (bad size)", where, m.width, m.height,
-                     m.step);
-  }
-  if (m.data.size() < std::size_t{m.step} * m.height) {
-    return makeError("{}: color image data has {} bytes, less than step {} x height {}", where,
-                     m.data.size(), m.step, m.height);
-  }
+  if (Status s = checkImageLayout(m, channels, "color", where); !s) return s.error();
   Image<Rgb8> color(static_cast<int>(m.width), static_cast<int>(m.height));
   for (std::uint32_t y = 0; y < m.height; ++y) {
     const std::uint8_t* row = m.data.data() + std::size_t{y} * m.step;
