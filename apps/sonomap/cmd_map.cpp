@@ -61,7 +61,9 @@ void runMap(const MapArgs& args) {
                      (dir / pipeline::kCheckpointFile).string(), checkpoint->first.dataset,
                      args.dataset));
     }
-    if (checkpoint->first.config_yaml != config_yaml) {
+    // Compared as configs, not as text: a checkpoint from an older release spells numbers
+    // differently (0.050000000000000003 for 0.05).
+    if (pipeline::mapConfigToYaml(base) != config_yaml) {
       fail(
           makeError("--resume: the options differ from the interrupted run's (its config is in "
                     "{}); resume without changing options",

@@ -74,5 +74,6 @@ void registerSimulateCommand(CLI::App& app);    // simulate
 void registerSimulateBench(CLI::App& bench);    // bench simulate
 void registerTraceCommand(CLI::App& app);       // trace
 void registerBagCommand(CLI::App& app);         // write-bag
+void registerConfigCommand(CLI::App& app);      // config
 
 }  // namespace sonomap::app

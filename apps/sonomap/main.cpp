@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
   sonomap::app::registerSimulateBench(bench);
   sonomap::app::registerTraceCommand(app);
   sonomap::app::registerBagCommand(app);
+  sonomap::app::registerConfigCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -44,6 +44,21 @@ check "file value kept (threads 1)" grep -q "threads: 1" "$tmp/cfg.txt"
 check "file value kept (render width 320)" grep -q "render_width_px: 320" "$tmp/cfg.txt"
 check "--no-labels reaches the config" grep -q "enabled: false" "$tmp/cfg.txt"
 
+# Flags of each kind (a choice, a list, an off flag, a number) set the key the table names.
+"$bin" map "$data" -o "$tmp/cfg" --rays voxel --render-frames 1,2 --no-crf --crf-position-weight 2.5 \
+  --print-config >"$tmp/flags.txt"
+check "--rays sets map.rays" grep -qx "  rays: voxel" "$tmp/flags.txt"
+check "--render-frames sets output.render_frames" grep -qx "  render_frames: \[1, 2\]" "$tmp/flags.txt"
+check "--no-crf sets perception.crf" grep -qx "  crf: false" "$tmp/flags.txt"
+check "--crf-position-weight sets its key" grep -qx "  crf_position_weight: 2.5" "$tmp/flags.txt"
+# sonomap config --check shows the same config as a run with that file.
+"$bin" config --check "$tmp/run.yaml" >"$tmp/checked.txt"
+check "config --check exits 0" test $? -eq 0
+check "config --check equals map --print-config" \
+  bash -c "'$bin' map '$data' -o '$tmp/x' --config '$tmp/run.yaml' --print-config | cmp -s - '$tmp/checked.txt'"
+check "config (the example) reads back as the defaults" \
+  bash -c "'$bin' config >'$tmp/example.yaml' && '$bin' config --check '$tmp/example.yaml' | cmp -s - <('$bin' map '$data' -o '$tmp/x' --print-config)"
+
 printf 'map:\n  resolution_m: 0.1\n  resolutoin: 0.2\n' >"$tmp/typo.yaml"
 check "unknown config key names file:line:column" \
   expect_error "typo.yaml:3:3: unknown key 'map.resolutoin'" "$bin" map "$data" -o "$tmp/x" --config "$tmp/typo.yaml"

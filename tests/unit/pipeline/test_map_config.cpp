@@ -3,8 +3,14 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
 
 #include "sonomap/pipeline/map_config.hpp"
+#include "sonomap/pipeline/map_options.hpp"
 
 namespace sonomap::pipeline {
 namespace {
@@ -228,6 +234,122 @@ TEST(MapConfig, LoadNamesMissingFile) {
   EXPECT_EQ(c.error().message, "/nonexistent/dir/config.yaml: cannot open config file");
 }
 
+std::string readText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  EXPECT_TRUE(in) << path;
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+TEST(MapConfig, ExampleConfigIsWrittenFromTheOptionTable) {
+  const std::filesystem::path example =
+      std::filesystem::path(SONOMAP_SOURCE_DIR) / "config" / "example.yaml";
+  EXPECT_EQ(readText(example), mapConfigExampleYaml())
+      << "config/example.yaml is out of date: build/apps/sonomap/sonomap config > "
+         "config/example.yaml";
+}
+
+TEST(MapConfig, DocsTablesAreWrittenFromTheOptionTable) {
+  const std::string doc =
+      readText(std::filesystem::path(SONOMAP_SOURCE_DIR) / "docs" / "config.md");
+  const std::string begin = "<!-- options: sonomap config --markdown -->\n";
+  const std::string end = "<!-- end of options -->";
+  const auto from = doc.find(begin);
+  const auto to = doc.find(end);
+  ASSERT_NE(from, std::string::npos) << "docs/config.md lacks the marker " << begin;
+  ASSERT_NE(to, std::string::npos);
+  EXPECT_EQ(doc.substr(from + begin.size(), to - from - begin.size()), mapOptionsMarkdown())
+      << "docs/config.md's tables are out of date: paste `sonomap config --markdown` between "
+         "the markers";
+}
+
+TEST(MapConfig, OptionNamesAndFlagsAreUnique) {
+  std::set<std::string> names;
+  std::set<std::string_view> flags;
+  for (const MapOption& option : mapOptions()) {
+    EXPECT_TRUE(names.insert(option.name()).second) << option.name();
+    EXPECT_FALSE(option.description.empty()) << option.name();
+    for (const std::string_view flag : {option.flag, option.off_flag}) {
+      if (flag.empty()) continue;
+      EXPECT_TRUE(flag.starts_with("--")) << flag;
+      EXPECT_TRUE(flags.insert(flag).second) << flag;
+    }
+    EXPECT_EQ(findMapOption(option.section, option.key), &option);
+  }
+  EXPECT_EQ(findMapOption("map", "nope"), nullptr);
+}
+
+// A valid value of `option` other than its default, as YAML.
+std::string otherValue(const MapOption& option) {
+  const MapConfig defaults;
+  if (const auto* choice = std::get_if<ChoiceField>(&option.access)) {
+    for (const std::string& name : choice->names) {
+      if (name != choice->get(defaults)) return name;
+    }
+  }
+  if (std::holds_alternative<OptionField<bool>>(option.access)) {
+    return option.yamlValue(defaults) == "true" ? "false" : "true";
+  }
+  if (std::holds_alternative<OptionField<std::string>>(option.access)) return "\"some text\"";
+  if (std::holds_alternative<OptionField<std::vector<double>>>(option.access)) {
+    return "[-1, -2, -3, 1.5, 2, 3]";
+  }
+  if (std::holds_alternative<OptionField<std::vector<std::size_t>>>(option.access)) return "[2, 9]";
+  const double d = option.numberValue(defaults);
+  for (const double v : {d + 1.0, d - 1.0, option.range.min, option.range.max}) {
+    if (v != d && option.range.contains(v)) return fmt::format("{}", v);
+  }
+  ADD_FAILURE() << option.name() << ": no other valid value";
+  return "";
+}
+
+// Each option's key reads into its own field, and the writer writes that field under the key:
+// setting one option through YAML changes exactly its own line of the written config.
+TEST(MapConfig, EveryOptionReadsAndWritesItsOwnField) {
+  const std::string defaults = mapConfigToYaml(MapConfig{});
+  std::size_t lines = 0;
+  for (const char ch : defaults) lines += ch == '\n';
+  for (const MapOption& option : mapOptions()) {
+    const std::string value = otherValue(option);
+    const std::string yaml = fmt::format("{}:\n  {}: {}\n", option.section, option.key, value);
+    auto c = parse(yaml);
+    ASSERT_TRUE(c) << c.error().message << "\n" << yaml;
+    const std::string written = mapConfigToYaml(*c);
+    std::istringstream a(defaults);
+    std::istringstream b(written);
+    std::vector<std::string> changed;
+    for (std::string x, y; std::getline(a, x) && std::getline(b, y);) {
+      if (x != y) changed.push_back(y);
+    }
+    ASSERT_EQ(changed.size(), 1u) << option.name() << "\n" << written;
+    EXPECT_EQ(changed[0], fmt::format("  {}: {}", option.key, option.yamlValue(*c)))
+        << option.name();
+    auto back = parse(written);
+    ASSERT_TRUE(back) << back.error().message;
+    EXPECT_EQ(mapConfigToYaml(*back), written) << option.name();
+  }
+  EXPECT_EQ(lines, mapOptions().size() + mapConfigSections().size());
+}
+
+TEST(MapConfig, RangesAreCheckedFromTheTable) {
+  for (const MapOption& option : mapOptions()) {
+    if (!option.isNumber()) continue;
+    const OptionRange& r = option.range;
+    for (const double outside : {r.min - 1.0, r.max + 1.0, r.min, r.max}) {
+      if (!std::isfinite(outside) || r.contains(outside)) continue;
+      auto c = parse(fmt::format("{}:\n  {}: {}\n", option.section, option.key, outside));
+      ASSERT_FALSE(c) << option.name() << " = " << outside;
+      EXPECT_NE(c.error().message.find(option.label() + " = "), std::string::npos)
+          << c.error().message;
+    }
+  }
+  const OptionRange open_min{.min = 0, .max = 1000, .min_exclusive = true};
+  EXPECT_EQ(open_min.rule(), "in (0, 1000]");
+  const OptionRange with_note{.min = 0, .note = "0: never"};
+  EXPECT_EQ(with_note.rule(), ">= 0 (0: never)");
+  EXPECT_EQ(OptionRange{.note = "<= 0: off"}.rule(), "finite (<= 0: off)");
+  EXPECT_EQ(OptionRange{.note = "<= 0: off"}.hint(), "<= 0: off");
+}
+
 TEST(MapConfig, ExampleConfigInTheRepositoryParses) {
   const std::filesystem::path example =
       std::filesystem::path(SONOMAP_SOURCE_DIR) / "config" / "example.yaml";
@@ -301,8 +423,12 @@ TEST(MapConfig, EveryNumberMustBeFinite) {
   c = MapConfig{};
   c.input.max_depth_m = HUGE_VAL;
   EXPECT_EQ(c.validate().error().message,
-            "input.max_depth_m (--max-depth) = inf: must be finite and greater than "
-            "input.min_depth_m");
+            "input.max_depth_m (--max-depth) = inf: must be finite and > 0");
+  c = MapConfig{};
+  c.input.min_depth_m = 2.0;
+  c.input.max_depth_m = 1.5;
+  EXPECT_EQ(c.validate().error().message,
+            "input.max_depth_m (--max-depth) = 1.5: must be greater than input.min_depth_m (2)");
   c = MapConfig{};
   c.map.extent_m = {0, 0, 0, 1, HUGE_VAL, 1};
   EXPECT_EQ(c.validate().error().message, "map.extent_m: value inf (5 of 6) is not finite");
