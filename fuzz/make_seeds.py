@@ -15,10 +15,10 @@ def put(target, name, data):
         f.write(data if isinstance(data, bytes) else data.encode())
 
 
-def smap(blocks, resolution=0.05):
-    """A version-1 .smap file (include/sonomap/map/map_file.hpp). blocks: list of
+def smap(blocks, resolution=0.05, version=2):
+    """A .smap file (include/sonomap/map/map_file.hpp), version 2 or the older 1. blocks: list of
     (key, {voxel index: (log_odds, attributes or None)}) with attributes (r, g, b, count, hist[9])."""
-    header = b"SONOMAP\0" + struct.pack("<II", 1, 76)
+    header = b"SONOMAP\0" + struct.pack("<II", version, 76)
     header += struct.pack("<6d", resolution, 0.7, 0.4, 0.1192, 0.971, 0.5)
     header += struct.pack("<Q", len(blocks))
     out = header + struct.pack("<I", zlib.crc32(header))
@@ -38,7 +38,8 @@ def smap(blocks, resolution=0.05):
             a = voxels[i][1]
             if a is not None:
                 r, g, b, n, hist = a
-                payload += struct.pack("<3IH9H", r * n, g * n, b * n, n, *hist)
+                layout = "<3IH9H" if version == 1 else "<3HB9B"
+                payload += struct.pack(layout, r * n, g * n, b * n, n, *hist)
     return out + payload + struct.pack("<I", zlib.crc32(payload)) + b"SMAPEND\0"
 
 
@@ -49,6 +50,8 @@ put("map_file", "three_blocks.smap",
     smap([((-1, 0, 2), {511: (2.0, (1, 2, 3, 1, [1] + [0] * 8))}),
           ((0, 0, 0), {64: (-2.0, None), 65: (3.5, (255, 255, 255, 4, [0] * 7 + [4, 0]))}),
           ((5, -7, 1), {i: (0.4 * (i % 5 - 2), None) for i in range(0, 512, 37)})], 0.02))
+put("map_file", "version1.smap",
+    smap([((0, 0, 0), {0: (0.85, (200, 10, 10, 1000, [600, 3, 0, 0, 0, 0, 0, 0, 1]))})], version=1))
 
 put("obj", "triangle.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl concrete\nf 1 2 3\n")
 put("obj", "quad_colors.obj",

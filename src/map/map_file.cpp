@@ -21,7 +21,11 @@ static_assert(std::endian::native == std::endian::little,
 constexpr char kMagic[8] = {'S', 'O', 'N', 'O', 'M', 'A', 'P', '\0'};
 constexpr char kEndMagic[8] = {'S', 'M', 'A', 'P', 'E', 'N', 'D', '\0'};
 constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 6 * 8 + 8 + 4;
-constexpr std::size_t kAttributeBytes = 3 * 4 + 2 + MaterialHistogram::kBins * 2;
+// One voxel's attribute record: u16 sums, u8 count, u8 histogram (version 2); u32 sums, u16 count,
+// u16 histogram (version 1).
+constexpr std::size_t kAttributeBytes = 3 * 2 + 1 + MaterialHistogram::kBins;
+constexpr std::size_t kAttributeBytesV1 = 3 * 4 + 2 + MaterialHistogram::kBins * 2;
+constexpr std::uint32_t kOldestMapFileVersion = 1;
 
 class Writer {
  public:
@@ -137,15 +141,51 @@ std::string serializeMap(const VoxelMap& map) {
   return std::move(w.str());
 }
 
+// A version-1 record (32-bit sums, 16-bit counts) brought to today's widths: color sums scaled to
+// a count of at most 254 (the same mean), and all histogram bins halved together until the
+// largest fits in 8 bits, as the map halves them. Colors and materials are kept (to rounding).
+Status readAttributesV1(Reader& r, VoxelAttributes& a, const std::string& what) {
+  std::uint32_t sum[3] = {};
+  std::uint16_t count = 0;
+  std::array<std::uint16_t, MaterialHistogram::kBins> wide{};
+  for (std::uint32_t& v : sum) r.get(v, "color");
+  r.get(count, "color count");
+  for (auto& c : wide) r.get(c, "histogram");
+  const std::uint64_t max_sum = std::uint64_t{255} * count;
+  if (sum[0] > max_sum || sum[1] > max_sum || sum[2] > max_sum) {
+    return makeError("{}: color sums exceed 255 x count at byte {}", what,
+                     r.offset() - kAttributeBytesV1);
+  }
+  if (count > VoxelAttributes::kMaxColorCount) {  // the same mean over fewer points
+    const std::uint64_t to = VoxelAttributes::kMaxColorCount;
+    for (std::uint32_t& v : sum) v = static_cast<std::uint32_t>((v * to + count / 2) / count);
+    count = static_cast<std::uint16_t>(to);
+  }
+  a.sum_r = static_cast<std::uint16_t>(sum[0]);
+  a.sum_g = static_cast<std::uint16_t>(sum[1]);
+  a.sum_b = static_cast<std::uint16_t>(sum[2]);
+  a.color_count = static_cast<std::uint8_t>(count);
+  while (*std::max_element(wide.begin(), wide.end()) >
+         std::numeric_limits<MaterialHistogram::Count>::max()) {
+    for (auto& c : wide) c = static_cast<std::uint16_t>(c >> 1);
+  }
+  std::array<MaterialHistogram::Count, MaterialHistogram::kBins> counts{};
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    counts[i] = static_cast<MaterialHistogram::Count>(wide[i]);
+  }
+  a.histogram.setCounts(counts);
+  return {};
+}
+
 Expected<VoxelMap> deserializeMap(std::string_view bytes, const std::string& what) {
   Reader r(bytes, what);
   if (Status s = checkMagic(bytes, what); !s) return s.error();
   r.skip(sizeof(kMagic), "magic");
   std::uint32_t version = 0, header_bytes = 0;
   if (!r.get(version, "version")) return r.error();
-  if (version != kMapFileVersion) {
-    return makeError("{}: unsupported map file version {} (this build reads version {})", what,
-                     version, kMapFileVersion);
+  if (version < kOldestMapFileVersion || version > kMapFileVersion) {
+    return makeError("{}: unsupported map file version {} (this build reads versions {} to {})",
+                     what, version, kOldestMapFileVersion, kMapFileVersion);
   }
   if (!r.get(header_bytes, "header size")) return r.error();
   if (header_bytes != kHeaderBytes) {
@@ -216,12 +256,17 @@ Expected<VoxelMap> deserializeMap(std::string_view bytes, const std::string& wha
       }
     }
     const int n = block.has_attributes.count();
-    if (bytes.size() - r.offset() < static_cast<std::size_t>(n) * kAttributeBytes) {
+    const std::size_t record_bytes = version == 1 ? kAttributeBytesV1 : kAttributeBytes;
+    if (bytes.size() - r.offset() < static_cast<std::size_t>(n) * record_bytes) {
       return makeError("{}: truncated at byte {} (reading {} voxel attributes; file has {} bytes)",
                        what, r.offset(), n, bytes.size());
     }
     block.attributes.resize(static_cast<std::size_t>(n));
     for (VoxelAttributes& a : block.attributes) {
+      if (version == 1) {
+        if (Status st = readAttributesV1(r, a, what); !st) return st.error();
+        continue;
+      }
       std::array<MaterialHistogram::Count, MaterialHistogram::kBins> counts{};
       r.get(a.sum_r, "color");
       r.get(a.sum_g, "color");
@@ -229,7 +274,11 @@ Expected<VoxelMap> deserializeMap(std::string_view bytes, const std::string& wha
       r.get(a.color_count, "color count");
       for (auto& c : counts) r.get(c, "histogram");
       a.histogram.setCounts(counts);
-      const std::uint64_t max_sum = std::uint64_t{255} * a.color_count;
+      if (a.color_count > VoxelAttributes::kMaxColorCount) {
+        return makeError("{}: color count {} above {} at byte {}", what, a.color_count,
+                         VoxelAttributes::kMaxColorCount, r.offset() - kAttributeBytes + 6);
+      }
+      const std::uint32_t max_sum = std::uint32_t{255} * a.color_count;
       if (a.sum_r > max_sum || a.sum_g > max_sum || a.sum_b > max_sum) {
         return makeError("{}: color sums exceed 255 x count at byte {}", what,
                          r.offset() - kAttributeBytes);

@@ -5,8 +5,9 @@
 //            f64 prob_miss, f64 clamp_min, f64 clamp_max, f64 occupancy_threshold, u64 blocks,
 //            u32 header CRC (of all header bytes before it)
 //   blocks : sorted by key; i32 bx, by, bz; u64[8] observed mask; f32 log-odds per observed voxel;
-//            u64[8] attribute mask; per attribute voxel u32 sum_r, sum_g, sum_b, u16 color_count,
-//            u16[9] histogram
+//            u64[8] attribute mask; per attribute voxel u16 sum_r, sum_g, sum_b, u8 color_count,
+//            u8[9] histogram (version 1: u32 sums, u16 count, u16[9] histogram; still read and
+//            narrowed: the same mean color over at most 254 points, the histogram halved to fit)
 //   trailer: u32 payload CRC (of the block bytes), magic "SMAPEND\0"
 
 #include <filesystem>
@@ -16,7 +17,7 @@
 
 namespace sonomap::map {
 
-inline constexpr std::uint32_t kMapFileVersion = 1;
+inline constexpr std::uint32_t kMapFileVersion = 2;  ///< written; versions 1 and 2 are read
 
 /// Writes the map atomically (temporary file + rename); the output is byte-identical for equal
 /// maps.

@@ -15,10 +15,12 @@ class MaterialHistogram {
  public:
   static constexpr int kBins = kNumCategories + 1;
   static constexpr int kUnknownBin = kNumCategories;
-  using Count = std::uint16_t;
+  /// 8-bit counts (16-bit before map file version 2): the histogram is 9 bytes of a voxel's 16.
+  using Count = std::uint8_t;
 
   /// Adds `weight` observations of `label` (0..7, anything else counts as unknown). When a bin
-  /// would overflow, every bin is halved first: counts never wrap and their ratios are kept.
+  /// would overflow, every bin is halved first: counts never wrap and their ratios are kept, and
+  /// the material follows the most recent few hundred observations of a voxel.
   void add(std::uint8_t label, std::uint8_t weight = 1) {
     const int bin = label < kNumCategories ? label : kUnknownBin;
     while (counts_[bin] > std::numeric_limits<Count>::max() - weight) {

@@ -62,25 +62,31 @@ struct BlockMask {
   }
 };
 
-/// Color and material of a voxel that has been hit at least once.
+/// Color and material of a voxel that has been hit at least once: 16 bytes (32 before map file
+/// version 2), the largest layer after the log-odds. The sums and the count halve together when
+/// the count reaches 254 (even, so the mean is kept), so the color is the exact mean of up to 254
+/// points and then a mean that weights recent points more, as the histogram's halving does for
+/// labels.
 struct VoxelAttributes {
-  std::uint32_t sum_r = 0;  ///< sums of the point colors integrated so far
-  std::uint32_t sum_g = 0;
-  std::uint32_t sum_b = 0;
-  std::uint16_t color_count = 0;  ///< points in the sums (halved with them when it would overflow)
+  std::uint16_t sum_r = 0;  ///< sums of the point colors since the last halving (<= 255 x 254)
+  std::uint16_t sum_g = 0;
+  std::uint16_t sum_b = 0;
+  std::uint8_t color_count = 0;  ///< points in the sums
   MaterialHistogram histogram;
+
+  static constexpr std::uint8_t kMaxColorCount = 254;
 
   /// Adds one point color: the voxel color is the running mean of all of them.
   void addColor(const Rgb8& c) {
-    if (color_count == UINT16_MAX) {
-      sum_r >>= 1;
-      sum_g >>= 1;
-      sum_b >>= 1;
-      color_count >>= 1;
+    if (color_count >= kMaxColorCount) {
+      sum_r = static_cast<std::uint16_t>(sum_r >> 1);
+      sum_g = static_cast<std::uint16_t>(sum_g >> 1);
+      sum_b = static_cast<std::uint16_t>(sum_b >> 1);
+      color_count = static_cast<std::uint8_t>(color_count >> 1);
     }
-    sum_r += c.r;
-    sum_g += c.g;
-    sum_b += c.b;
+    sum_r = static_cast<std::uint16_t>(sum_r + c.r);
+    sum_g = static_cast<std::uint16_t>(sum_g + c.g);
+    sum_b = static_cast<std::uint16_t>(sum_b + c.b);
     ++color_count;
   }
   /// Rounded mean color; black before any color was added.
@@ -92,6 +98,7 @@ struct VoxelAttributes {
             static_cast<std::uint8_t>((sum_b + n / 2) / n)};
   }
 };
+static_assert(sizeof(VoxelAttributes) == 16, "attributes are packed in 16 bytes");
 
 struct VoxelBlock {
   BlockMask observed;                       ///< voxels touched by any update

@@ -15,7 +15,7 @@
 namespace sonomap::map {
 namespace {
 
-// Layout offsets of version 1 (include/sonomap/map/map_file.hpp).
+// Layout offsets of version 2 (include/sonomap/map/map_file.hpp).
 constexpr std::size_t kVersionAt = 8;
 constexpr std::size_t kResolutionAt = 16;
 constexpr std::size_t kBlockCountAt = 64;
@@ -73,7 +73,10 @@ TEST(BadMapFile, WrongVersion) {
   std::string bytes = twoBlockMap();
   poke<std::uint32_t>(bytes, kVersionAt, 7);
   EXPECT_EQ(errorOf(bytes),
-            "room.smap: unsupported map file version 7 (this build reads version 1)");
+            "room.smap: unsupported map file version 7 (this build reads versions 1 to 2)");
+  poke<std::uint32_t>(bytes, kVersionAt, 0);
+  EXPECT_EQ(errorOf(bytes),
+            "room.smap: unsupported map file version 0 (this build reads versions 1 to 2)");
 }
 
 TEST(BadMapFile, HeaderChecksum) {
@@ -129,11 +132,49 @@ TEST(BadMapFile, BadResolutionInHeader) {
   EXPECT_EQ(errorOf(bytes), "room.smap: map: resolution 1000000 m is outside [0.001, 10] m");
 }
 
+// A version-1 file (32-byte attributes): read, its wider counts halved as the map halves them.
+TEST(BadMapFile, ReadsVersion1) {
+  const std::string v2 = twoBlockMap();
+  std::string bytes = v2.substr(0, kPayloadAt);
+  poke<std::uint32_t>(bytes, kVersionAt, 1);
+  poke<std::uint64_t>(bytes, kBlockCountAt, 1);
+  const auto put = [&bytes](auto value) {
+    bytes.append(reinterpret_cast<const char*>(&value), sizeof(value));
+  };
+  for (const std::int32_t k : {0, 0, 0}) put(k);
+  put(std::uint64_t{1});  // observed mask: voxel 0
+  for (int w = 1; w < 8; ++w) put(std::uint64_t{0});
+  put(0.85f);
+  put(std::uint64_t{1});  // attribute mask
+  for (int w = 1; w < 8; ++w) put(std::uint64_t{0});
+  for (const std::uint32_t sum : {100u * 1001, 150u * 1001, 200u * 1001}) put(sum);
+  put(std::uint16_t{1001});
+  for (const std::uint16_t count : {600, 300, 0, 0, 0, 0, 0, 0, 100}) put(count);
+  put(std::uint32_t{0});  // payload CRC, set below
+  bytes.append("SMAPEND\0", 8);
+  fixChecksums(bytes);
+  auto map = deserializeMap(bytes, "old.smap");
+  ASSERT_TRUE(map) << map.error().message;
+  const auto view = map->voxel({0, 0, 0});
+  ASSERT_TRUE(view && view->attributes);
+  EXPECT_FLOAT_EQ(view->log_odds, 0.85f);
+  EXPECT_EQ(view->attributes->color(), (Rgb8{100, 150, 200}));
+  EXPECT_EQ(view->attributes->color_count, 254);  // the same mean over the most points it holds
+  EXPECT_EQ(view->attributes->histogram.count(0), 150);  // 600 -> 300 -> 150
+  EXPECT_EQ(view->attributes->histogram.count(1), 75);
+  EXPECT_EQ(view->attributes->histogram.count(MaterialHistogram::kUnknownBin), 25);
+  EXPECT_EQ(view->material(), 0);
+  // Written back, it is a version-2 file of the same map.
+  const std::string rewritten = serializeMap(*map);
+  EXPECT_EQ(rewritten[kVersionAt], 2);
+  EXPECT_EQ(rewritten.size(), bytes.size() - 16);
+}
+
 TEST(BadMapFile, BlocksOutOfOrder) {
   std::string bytes = twoBlockMap();
   // Block keys (0,0,0) then (1,0,0); make the second equal to the first. The first block is
-  // key 12 + mask 64 + one log-odds 4 + mask 64 + one attribute record 32 = 176 bytes.
-  const std::size_t second = kPayloadAt + 176;
+  // key 12 + mask 64 + one log-odds 4 + mask 64 + one attribute record 16 = 160 bytes.
+  const std::size_t second = kPayloadAt + 160;
   ASSERT_EQ(bytes[second], 1);
   poke<std::int32_t>(bytes, second, 0);
   fixChecksums(bytes);
@@ -168,9 +209,14 @@ TEST(BadMapFile, AttributesForUnobservedVoxels) {
 TEST(BadMapFile, ColorSumsAboveTheirCount) {
   std::string bytes = twoBlockMap();
   // First block's only attribute record starts after the attribute mask: sum_r at 220.
-  poke<std::uint32_t>(bytes, kPayloadAt + 12 + 64 + 4 + 64, 100000);
+  poke<std::uint16_t>(bytes, kPayloadAt + 12 + 64 + 4 + 64, 60000);
   fixChecksums(bytes);
   EXPECT_EQ(errorOf(bytes), "room.smap: color sums exceed 255 x count at byte 220");
+  // The count at 226: 255 would wrap to 0 with the next point (the map halves at 254).
+  bytes = twoBlockMap();
+  poke<std::uint8_t>(bytes, kPayloadAt + 12 + 64 + 4 + 64 + 6, 255);
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes), "room.smap: color count 255 above 254 at byte 226");
 }
 
 TEST(BadMapFile, BadEndMarkerAndTrailingBytes) {

@@ -97,13 +97,18 @@ TEST(MaterialHistogram, TieRuleUnknownAndSaturation) {
   h.add(200);  // out of range counts as unknown
   EXPECT_EQ(h.count(MaterialHistogram::kUnknownBin), 3);
 
+  // 8-bit counts: a bin about to pass 255 halves every bin first, never wrapping.
   MaterialHistogram s;
   for (int i = 0; i < 70000; ++i) s.add(0);
+  EXPECT_EQ(s.count(0), 70000 % 128 + 128);  // 255 -> 127, then +1 per point up to 255 again
   for (int i = 0; i < 100; ++i) s.add(3);
-  EXPECT_LE(s.count(0), 65535);
-  EXPECT_GE(s.count(0), 65535 / 2);
+  EXPECT_EQ(s.count(3), 100);
   EXPECT_EQ(s.material(), 0);
-  EXPECT_GT(s.count(3), 0);
+  // Ratios survive the halving: 3 wall points for each chair point, many times over.
+  MaterialHistogram r;
+  for (int i = 0; i < 4000; ++i) r.add(i % 4 == 3 ? 7 : 0);
+  EXPECT_EQ(r.material(), 0);
+  EXPECT_NEAR(static_cast<double>(r.count(7)) / r.count(0), 1.0 / 3.0, 0.02);
 }
 
 TEST(MaterialHistogram, WeightedLabelsOutvoteUnweightedOnes) {
@@ -112,10 +117,13 @@ TEST(MaterialHistogram, WeightedLabelsOutvoteUnweightedOnes) {
   h.add(5, 4);
   EXPECT_EQ(h.count(5), 4);
   EXPECT_EQ(h.material(), 5);
-  MaterialHistogram s;  // saturation with weights halves first, never wraps
-  for (int i = 0; i < 5000; ++i) s.add(1, 255);
-  EXPECT_GT(s.count(1), 65535 / 2 - 255);
+  MaterialHistogram s;                          // saturation with weights halves first, never wraps
+  for (int i = 0; i < 5000; ++i) s.add(1, 16);  // the largest confidence weight (1 + 15)
+  EXPECT_GE(s.count(1), 255 / 2 - 16);
+  EXPECT_LE(s.count(1), 255);
   EXPECT_EQ(s.material(), 1);
+  s.add(1, 255);
+  EXPECT_EQ(s.count(1), 255);
 }
 
 TEST(VoxelMap, LabelWeightsFeedTheHistogram) {
@@ -145,9 +153,20 @@ TEST(VoxelMap, LabelWeightsFeedTheHistogram) {
 
 TEST(VoxelAttributes, ColorCountSaturatesWithoutChangingTheMean) {
   VoxelAttributes a;
-  for (int i = 0; i < 200000; ++i) a.addColor({100, 150, 200});
-  EXPECT_EQ(a.color(), (Rgb8{100, 150, 200}));
-  EXPECT_GT(a.color_count, 0);
+  for (int i = 0; i < 200000; ++i) a.addColor({255, 150, 1});
+  EXPECT_EQ(a.color(), (Rgb8{255, 150, 1}));
+  EXPECT_GE(a.color_count, 128);
+  EXPECT_LE(a.color_count, VoxelAttributes::kMaxColorCount);
+  EXPECT_LE(a.sum_r, 255u * a.color_count);  // the invariant the map file checks
+  // Up to 254 points the color is their exact mean.
+  VoxelAttributes b;
+  for (int i = 0; i < 254; ++i) b.addColor({static_cast<std::uint8_t>(i), 0, 0});
+  EXPECT_EQ(b.color().r, 127);  // (0 + ... + 253) / 254 = 126.5, rounded
+  EXPECT_EQ(b.color_count, 254);
+  // Then recent points weigh more: 254 more of 200 move it most of the way.
+  for (int i = 0; i < 254; ++i) b.addColor({200, 0, 0});
+  EXPECT_GT(b.color().r, 170);
+  EXPECT_LT(b.color().r, 200);
 }
 
 TEST(MapOptions, ValidateRejectsBadValues) {
