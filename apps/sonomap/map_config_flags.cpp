@@ -19,7 +19,7 @@ using pipeline::MapOption;
 // The CLI's help for an option: its one description, and the YAML key it sets.
 std::string helpOf(const MapOption& option, std::string_view value) {
   std::string help(option.description);
-  if (option.isNumber() && !option.range.hint().empty()) help += "; " + option.range.hint();
+  if (const std::string hint = option.rangeHint(); !hint.empty()) help += "; " + hint;
   return fmt::format("{} [{}{}]", help, option.name(), value);
 }
 

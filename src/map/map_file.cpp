@@ -141,6 +141,33 @@ std::string serializeMap(const VoxelMap& map) {
   return std::move(w.str());
 }
 
+// A mean color above 255 is impossible: such sums come from a corrupt file.
+Status checkColorSums(const std::uint32_t (&sum)[3], std::uint32_t count, const std::string& what,
+                      std::size_t record_at) {
+  const std::uint64_t max_sum = std::uint64_t{255} * count;
+  if (sum[0] > max_sum || sum[1] > max_sum || sum[2] > max_sum) {
+    return makeError("{}: color sums exceed 255 x count at byte {}", what, record_at);
+  }
+  return {};
+}
+
+// A version-2 record, as the map holds it.
+Status readAttributes(Reader& r, VoxelAttributes& a, const std::string& what) {
+  const std::size_t record_at = r.offset();
+  std::array<MaterialHistogram::Count, MaterialHistogram::kBins> counts{};
+  r.get(a.sum_r, "color");
+  r.get(a.sum_g, "color");
+  r.get(a.sum_b, "color");
+  r.get(a.color_count, "color count");
+  for (auto& c : counts) r.get(c, "histogram");
+  a.histogram.setCounts(counts);
+  if (a.color_count > VoxelAttributes::kMaxColorCount) {
+    return makeError("{}: color count {} above {} at byte {}", what, a.color_count,
+                     VoxelAttributes::kMaxColorCount, record_at + 6);
+  }
+  return checkColorSums({a.sum_r, a.sum_g, a.sum_b}, a.color_count, what, record_at);
+}
+
 // A version-1 record (32-bit sums, 16-bit counts) brought to today's widths: color sums scaled to
 // a count of at most 254 (the same mean), and all histogram bins halved together until the
 // largest fits in 8 bits, as the map halves them. Colors and materials are kept (to rounding).
@@ -151,11 +178,7 @@ Status readAttributesV1(Reader& r, VoxelAttributes& a, const std::string& what) 
   for (std::uint32_t& v : sum) r.get(v, "color");
   r.get(count, "color count");
   for (auto& c : wide) r.get(c, "histogram");
-  const std::uint64_t max_sum = std::uint64_t{255} * count;
-  if (sum[0] > max_sum || sum[1] > max_sum || sum[2] > max_sum) {
-    return makeError("{}: color sums exceed 255 x count at byte {}", what,
-                     r.offset() - kAttributeBytesV1);
-  }
+  if (Status st = checkColorSums(sum, count, what, r.offset() - kAttributeBytesV1); !st) return st;
   if (count > VoxelAttributes::kMaxColorCount) {  // the same mean over fewer points
     const std::uint64_t to = VoxelAttributes::kMaxColorCount;
     for (std::uint32_t& v : sum) v = static_cast<std::uint32_t>((v * to + count / 2) / count);
@@ -263,26 +286,8 @@ Expected<VoxelMap> deserializeMap(std::string_view bytes, const std::string& wha
     }
     block.attributes.resize(static_cast<std::size_t>(n));
     for (VoxelAttributes& a : block.attributes) {
-      if (version == 1) {
-        if (Status st = readAttributesV1(r, a, what); !st) return st.error();
-        continue;
-      }
-      std::array<MaterialHistogram::Count, MaterialHistogram::kBins> counts{};
-      r.get(a.sum_r, "color");
-      r.get(a.sum_g, "color");
-      r.get(a.sum_b, "color");
-      r.get(a.color_count, "color count");
-      for (auto& c : counts) r.get(c, "histogram");
-      a.histogram.setCounts(counts);
-      if (a.color_count > VoxelAttributes::kMaxColorCount) {
-        return makeError("{}: color count {} above {} at byte {}", what, a.color_count,
-                         VoxelAttributes::kMaxColorCount, r.offset() - kAttributeBytes + 6);
-      }
-      const std::uint32_t max_sum = std::uint32_t{255} * a.color_count;
-      if (a.sum_r > max_sum || a.sum_g > max_sum || a.sum_b > max_sum) {
-        return makeError("{}: color sums exceed 255 x count at byte {}", what,
-                         r.offset() - kAttributeBytes);
-      }
+      const Status read = version == 1 ? readAttributesV1(r, a, what) : readAttributes(r, a, what);
+      if (!read) return read.error();
     }
     map.blockAt(key) = std::move(block);
   }

@@ -326,6 +326,8 @@ std::string MapOption::typeName() const {
       access);
 }
 
+std::string MapOption::rangeHint() const { return isNumber() ? range.hint() : std::string(); }
+
 bool MapOption::isNumber() const {
   return std::holds_alternative<OptionField<int>>(access) ||
          std::holds_alternative<OptionField<double>>(access);
@@ -363,7 +365,7 @@ std::string mapConfigExampleYaml() {
     for (const MapOption& option : mapOptions()) {
       if (option.section != section) continue;
       std::string text(option.description);
-      if (option.isNumber() && !option.range.hint().empty()) text += "; " + option.range.hint();
+      if (const std::string hint = option.rangeHint(); !hint.empty()) text += "; " + hint;
       out += wrapped(text, "  # ", 100);
       out += fmt::format("  {}: {}\n", option.key, option.yamlValue(defaults));
     }
@@ -389,7 +391,7 @@ std::string mapOptionsMarkdown() {
     for (const MapOption& option : mapOptions()) {
       if (option.section != section) continue;
       std::string values = option.typeName();
-      if (option.isNumber() && !option.range.hint().empty()) values += ", " + option.range.hint();
+      if (const std::string hint = option.rangeHint(); !hint.empty()) values += ", " + hint;
       std::vector<std::string> flags;
       if (!option.flag.empty()) flags.push_back(fmt::format("`{}`", option.flag));
       if (!option.off_flag.empty()) flags.push_back(fmt::format("`{}`", option.off_flag));

@@ -68,6 +68,9 @@ struct MapOption {
   [[nodiscard]] std::string yamlValue(const MapConfig& config) const;
   /// "a number", "an integer", "true or false", "one of: a, b", ...: for messages and docs.
   [[nodiscard]] std::string typeName() const;
+  /// The range as users read it (OptionRange::hint) for numbers; empty for other options and for
+  /// numbers that need only be finite.
+  [[nodiscard]] std::string rangeHint() const;
   /// Whether the option's value is a number (double or integer) checked against `range`.
   [[nodiscard]] bool isNumber() const;
   /// The option's number as a double (isNumber() only).
