@@ -148,6 +148,20 @@ py::array_t<T> newArray(std::vector<py::ssize_t> shape) {
   return py::array_t<T>(shape);
 }
 
+/// Runs body(first, last) over [0, n) split into contiguous parts, one per hardware thread (one
+/// part if n < 2 * min_per_part). The threads touch no Python object.
+template <typename F>
+void parallelRanges(std::size_t n, F&& body, std::size_t min_per_part = 512) {
+  const std::size_t threads =
+      n < 2 * min_per_part ? 1 : std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 8);
+  std::vector<std::thread> workers;
+  for (std::size_t t = 1; t < threads; ++t) {
+    workers.emplace_back([&, t] { body(n * t / threads, n * (t + 1) / threads); });
+  }
+  body(0, n / threads);
+  for (auto& w : workers) w.join();
+}
+
 /// The most recently released result area, kept for the next result of about its size: its
 /// pages are already faulted in, so refilling them skips the kernel's zeroing of fresh pages
 /// (about a third of a 1 M-voxel voxels() call). One area of at most kSpareMaxBytes is kept; a
@@ -193,9 +207,21 @@ class ArrayArena {
       p = ::mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
       if (p == MAP_FAILED) throw std::bad_alloc();
       // Hints: kernels without transparent huge pages (or before Linux 5.14) ignore them, and
-      // the pages are then faulted in as the arrays are filled.
+      // the pages are then faulted in as the arrays are filled. The kernel zeroes the pages it
+      // populates: each thread populates its share of the 2 MB huge pages (2-3 ms less on the
+      // first call of a 1 M-voxel result, 2 cores).
       ::madvise(p, size, MADV_HUGEPAGE);
-      ::madvise(p, size, MADV_POPULATE_WRITE);
+      constexpr std::size_t kHugePage = std::size_t{2} << 20;
+      parallelRanges((size + kHugePage - 1) / kHugePage,
+                     [&](std::size_t first, std::size_t last) {
+                       const std::size_t begin = first * kHugePage;
+                       const std::size_t end = std::min(size, last * kHugePage);
+                       if (begin < end) {
+                         ::madvise(static_cast<std::byte*>(p) + begin, end - begin,
+                                   MADV_POPULATE_WRITE);
+                       }
+                     },
+                     /*min_per_part=*/4);
     }
     base_ = static_cast<std::byte*>(p);
     bytes_ = size;
@@ -244,20 +270,6 @@ py::dict boundsDict(const map::VoxelMap& m) {
   d["min_key"] = py::make_tuple(b->min_key.x, b->min_key.y, b->min_key.z);
   d["max_key"] = py::make_tuple(b->max_key.x, b->max_key.y, b->max_key.z);
   return d;
-}
-
-/// Runs body(first, last) over [0, n) split into contiguous parts, one per hardware thread (one
-/// part for small n). The threads touch no Python object.
-template <typename F>
-void parallelRanges(std::size_t n, F&& body) {
-  const std::size_t threads =
-      n < 1024 ? 1 : std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 8);
-  std::vector<std::thread> workers;
-  for (std::size_t t = 1; t < threads; ++t) {
-    workers.emplace_back([&, t] { body(n * t / threads, n * (t + 1) / threads); });
-  }
-  body(0, n / threads);
-  for (auto& w : workers) w.join();
 }
 
 /// The occupied voxels as numpy arrays (copies), ordered by block key, then x-fastest inside a
