@@ -30,8 +30,12 @@ VoxelMap VoxelMap::copy() const {
   VoxelMap out(options_);
   out.model_ = model_;
   out.blocks_.reserve(blocks_.size());
-  for (const auto& [key, block] : blocks_)
-    out.blocks_.emplace(key, std::make_unique<VoxelBlock>(*block));
+  out.block_list_.reserve(block_list_.size());
+  for (const auto& [key, block] : block_list_) {
+    auto& slot = out.blocks_[key];
+    slot = std::make_unique<VoxelBlock>(*block);
+    out.block_list_.emplace_back(key, slot.get());
+  }
   return out;
 }
 
@@ -47,7 +51,10 @@ const VoxelBlock* VoxelMap::findBlock(const VoxelKey& block_key) const {
 
 VoxelBlock& VoxelMap::blockAt(const VoxelKey& block_key) {
   auto& slot = blocks_[block_key];
-  if (!slot) slot = std::make_unique<VoxelBlock>();
+  if (!slot) {
+    slot = std::make_unique<VoxelBlock>();
+    block_list_.emplace_back(block_key, slot.get());
+  }
   return *slot;
 }
 
@@ -126,7 +133,8 @@ std::optional<MapBounds> VoxelMap::occupiedBounds() const {
 
 std::size_t VoxelMap::memoryBytes() const {
   // Every layer counts: the log-odds array of each block is usually its largest allocation.
-  std::size_t bytes = sizeof(VoxelMap) + detail::heapBytes(blocks_);
+  std::size_t bytes =
+      sizeof(VoxelMap) + detail::heapBytes(blocks_) + detail::heapBytes(block_list_);
   for (const auto& [key, block] : blocks_) {
     bytes += detail::heapBytes(sizeof(VoxelBlock)) + detail::heapBytes(block->log_odds) +
              detail::heapBytes(block->attributes);
@@ -159,6 +167,9 @@ MapStats VoxelMap::stats() const {
   return s;
 }
 
-void VoxelMap::clear() { blocks_.clear(); }
+void VoxelMap::clear() {
+  blocks_.clear();
+  block_list_.clear();
+}
 
 }  // namespace sonomap::map
