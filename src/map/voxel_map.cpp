@@ -135,7 +135,7 @@ std::size_t VoxelMap::memoryBytes() const {
   // Every layer counts: the log-odds array of each block is usually its largest allocation.
   std::size_t bytes =
       sizeof(VoxelMap) + detail::heapBytes(blocks_) + detail::heapBytes(block_list_);
-  for (const auto& [key, block] : blocks_) {
+  for (const auto& [key, block] : block_list_) {
     bytes += detail::heapBytes(sizeof(VoxelBlock)) + detail::heapBytes(block->log_odds) +
              detail::heapBytes(block->attributes);
   }
@@ -150,18 +150,14 @@ void VoxelMap::releaseScratch() { integrator_ = std::make_unique<ScanIntegrator>
 
 MapStats VoxelMap::stats() const {
   MapStats s;
-  s.blocks = blocks_.size();
-  for (const auto& [key, block] : blocks_) {
+  s.blocks = block_list_.size();
+  for (const auto& [key, block] : block_list_) {
     s.attribute_voxels += static_cast<std::size_t>(block->has_attributes.count());
-    block->forEachObserved([&](int, float log_odds) {
-      ++s.observed_voxels;
-      if (model_.occupied(log_odds)) {
-        ++s.occupied_voxels;
-      } else {
-        ++s.free_voxels;
-      }
-    });
+    // One packed value per observed voxel: a compare each, no walk over the bit mask.
+    s.observed_voxels += block->log_odds.size();
+    for (const float log_odds : block->log_odds) s.occupied_voxels += model_.occupied(log_odds);
   }
+  s.free_voxels = s.observed_voxels - s.occupied_voxels;
   s.memory_bytes = memoryBytes();
   s.scratch_bytes = scratchBytes();
   return s;
