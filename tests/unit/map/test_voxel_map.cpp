@@ -1,4 +1,5 @@
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -30,6 +31,40 @@ TEST(VoxelMap, EachVoxelUpdatedOncePerScanAndHitsWinOverFree) {
   EXPECT_EQ(m.occupancyAt(Eigen::Vector3d(0.15, 0.05, 0.05)), Occupancy::kFree);
   EXPECT_EQ(m.occupancyAt(Eigen::Vector3d(0.15, 0.55, 0.05)), Occupancy::kUnknown);
   EXPECT_FALSE(m.voxel({8, 0, 0}).has_value());
+}
+
+TEST(VoxelMap, ForEachBlockVisitsEveryBlockOnceInCreationOrder) {
+  VoxelMap m(MapOptions{0.1, {}});
+  // Voxel keys in three blocks (8 voxels a side), created in the order b, a, c; the third
+  // voxel is in block b again and creates nothing.
+  const std::vector<VoxelKey> created = {{8, 0, 0}, {-1, 0, 0}, {9, 1, 0}, {0, 0, 16}};
+  const float occupied = m.model().threshold + 1.0f, free = m.model().threshold - 1.0f;
+  for (std::size_t i = 0; i < created.size(); ++i) {
+    m.setLogOdds(created[i], i % 2 == 0 ? occupied : free);
+  }
+  const std::vector<VoxelKey> expected = {{1, 0, 0}, {-1, 0, 0}, {0, 0, 2}};
+  auto blockKeys = [](const VoxelMap& map) {
+    std::vector<VoxelKey> keys;
+    map.forEachBlock([&](const VoxelKey& k, const VoxelBlock&) { keys.push_back(k); });
+    return keys;
+  };
+  EXPECT_EQ(blockKeys(m), expected);
+  const VoxelMap copied = m.copy();
+  EXPECT_EQ(blockKeys(copied), expected);
+  EXPECT_EQ(copied.voxel({9, 1, 0})->log_odds, occupied);  // the copy's list points at its blocks
+  const MapStats s = m.stats();
+  EXPECT_EQ(s.blocks, 3u);
+  EXPECT_EQ(s.observed_voxels, 4u);
+  EXPECT_EQ(s.occupied_voxels, 2u);
+  EXPECT_EQ(s.free_voxels, 2u);
+  VoxelMap moved = std::move(m);
+  EXPECT_EQ(blockKeys(moved), expected);
+  moved.clear();
+  EXPECT_TRUE(blockKeys(moved).empty());
+  EXPECT_EQ(moved.stats().blocks, 0u);
+  moved.setLogOdds({0, 0, 0}, occupied);
+  const std::vector<VoxelKey> only_origin_block = {{0, 0, 0}};
+  EXPECT_EQ(blockKeys(moved), only_origin_block);
 }
 
 TEST(VoxelMap, ClampsAtTheModelBounds) {
