@@ -1,7 +1,9 @@
 #pragma once
 // Private helpers shared by the dataset readers: whole-file reads, numeric text matrices and
-// images, each returning errors that name the file and, for text, the line.
+// images, each returning errors that name the file and, for text, the line; and the association
+// of streams by time.
 
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -122,5 +124,27 @@ struct TumListEntry {
 /// Parses a TUM groundtruth.txt ('timestamp tx ty tz qx qy qz qw'); timestamps increase strictly.
 [[nodiscard]] Expected<std::vector<TumPoseSample>> parseTumGroundTruth(std::string_view text,
                                                                        const std::string& source);
+
+/// The entry of `sorted` (ascending by time) nearest in time to `t`, or nullptr if none is
+/// within `max_dt_s`; of two equally near, the later one. `time_of(entry)` gives an entry's time
+/// in the unit of `t` (integer nanoseconds or seconds), `seconds_per_unit` converts it.
+template <typename Entry, typename Time, typename TimeOf>
+const Entry* nearestWithin(const std::vector<Entry>& sorted, Time t, double max_dt_s,
+                           double seconds_per_unit, TimeOf time_of) {
+  const auto after = std::lower_bound(sorted.begin(), sorted.end(), t,
+                                      [&](const Entry& e, Time v) { return time_of(e) < v; });
+  const Entry* best = nullptr;
+  if (after != sorted.end()) best = &*after;
+  if (after != sorted.begin()) {
+    const Entry* before = &*(after - 1);
+    // Differences taken larger minus smaller: Time may be unsigned.
+    if (best == nullptr || t - time_of(*before) < time_of(*best) - t) best = before;
+  }
+  if (best == nullptr) return nullptr;
+  const Time bt = time_of(*best);
+  const Time dt = bt > t ? bt - t : t - bt;
+  if (static_cast<double>(dt) * seconds_per_unit > max_dt_s) return nullptr;
+  return best;
+}
 
 }  // namespace sonomap::io::detail

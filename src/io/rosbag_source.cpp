@@ -78,20 +78,8 @@ Status checkType(const BagConnection& c, std::initializer_list<const RosMessageT
 template <typename Entry>
 const Entry* nearestWithin(const std::vector<Entry>& sorted, std::uint64_t stamp_ns,
                            double max_dt_s) {
-  const auto after =
-      std::lower_bound(sorted.begin(), sorted.end(), stamp_ns,
-                       [](const Entry& e, std::uint64_t t) { return e.stamp_ns < t; });
-  const Entry* best = nullptr;
-  if (after != sorted.end()) best = &*after;
-  if (after != sorted.begin()) {
-    const Entry* before = &*(after - 1);
-    if (best == nullptr || stamp_ns - before->stamp_ns < best->stamp_ns - stamp_ns) best = before;
-  }
-  if (best == nullptr) return nullptr;
-  const std::uint64_t dt =
-      best->stamp_ns > stamp_ns ? best->stamp_ns - stamp_ns : stamp_ns - best->stamp_ns;
-  if (static_cast<double>(dt) * 1e-9 > max_dt_s) return nullptr;
-  return best;
+  return detail::nearestWithin(sorted, stamp_ns, max_dt_s, 1e-9,
+                               [](const Entry& e) { return e.stamp_ns; });
 }
 
 struct CameraInfoEntry {

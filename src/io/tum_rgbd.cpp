@@ -140,24 +140,10 @@ Expected<std::vector<TumPoseSample>> readGroundTruth(const std::filesystem::path
   return loadText(path, &detail::parseTumGroundTruth);
 }
 
-/// The entry of `sorted` (by time) nearest to `timestamp_s`, or nullptr if none is within
-/// `max_dt_s`.
 const TumListEntry* nearestWithin(const std::vector<TumListEntry>& sorted, double timestamp_s,
                                   double max_dt_s) {
-  // Nearest timestamp: the first at or after timestamp_s, or the one before it.
-  const auto after =
-      std::lower_bound(sorted.begin(), sorted.end(), timestamp_s,
-                       [](const TumListEntry& e, double t) { return e.timestamp_s < t; });
-  const TumListEntry* best = nullptr;
-  if (after != sorted.end()) best = &*after;
-  if (after != sorted.begin()) {
-    const TumListEntry* before = &*(after - 1);
-    if (best == nullptr || timestamp_s - before->timestamp_s < best->timestamp_s - timestamp_s) {
-      best = before;
-    }
-  }
-  if (best == nullptr || std::abs(best->timestamp_s - timestamp_s) > max_dt_s) return nullptr;
-  return best;
+  return detail::nearestWithin(sorted, timestamp_s, max_dt_s, 1.0,
+                               [](const TumListEntry& e) { return e.timestamp_s; });
 }
 
 std::vector<TumListEntry> sortedByTime(std::vector<TumListEntry> list) {
