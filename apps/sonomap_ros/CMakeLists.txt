@@ -7,7 +7,8 @@ target_link_libraries(sonomap_ros_core PRIVATE Sonomap::pipeline Sonomap::acoust
 sonomap_target_defaults(sonomap_ros_core)
 
 add_executable(sonomap_ros sonomap_node.cpp ros_params.cpp voxel_messages.cpp)
-target_link_libraries(sonomap_ros PRIVATE sonomap_ros_core PkgConfig::SONOMAP_ROS_DEPS yaml-cpp)
+target_link_libraries(sonomap_ros PRIVATE sonomap_ros_core PkgConfig::SONOMAP_ROS_DEPS yaml-cpp
+                                          nlohmann_json::nlohmann_json)
 sonomap_target_defaults(sonomap_ros)
 set_target_properties(sonomap_ros PROPERTIES CXX_STANDARD 17)
 # roscpp's headers still use boost::bind's global placeholders; say so to silence boost's notice.

@@ -25,6 +25,7 @@
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 #include <visualization_msgs/MarkerArray.h>
+#include <nlohmann/json.hpp>
 
 #include "mapping_core.hpp"
 #include "ros_params.hpp"
@@ -63,21 +64,6 @@ CameraModel cameraOf(const CameraInfo& info) {
           info.K[4],
           info.K[2],
           info.K[5]};
-}
-
-std::string jsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
 }
 
 class SonomapNode {
@@ -272,12 +258,13 @@ class SonomapNode {
     std_msgs::String msg;
     {
       std::lock_guard<std::mutex> lock(counts_mutex_);
-      std::ostringstream json;
-      json << "{\"frames_received\": " << counts_.received
-           << ", \"frames_added\": " << counts_.added
-           << ", \"skipped_no_pose\": " << counts_.no_pose << ", \"skipped_bad\": " << counts_.bad
-           << ", \"error\": " << jsonString(counts_.error) << "}";
-      msg.data = json.str();
+      const nlohmann::ordered_json status = {{"frames_received", counts_.received},
+                                             {"frames_added", counts_.added},
+                                             {"skipped_no_pose", counts_.no_pose},
+                                             {"skipped_bad", counts_.bad},
+                                             {"error", counts_.error}};
+      // An error naming a file whose name is not UTF-8 must not throw here.
+      msg.data = status.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
     }
     status_pub_.publish(msg);
   }
