@@ -195,22 +195,27 @@ def test_node_maps_published_frames_like_the_cli(master, office_bag, tmp_path):
     cubes = [m for m in markers[-1].markers if m.action == m.ADD]
     assert cubes and all(m.type == m.CUBE_LIST and abs(m.scale.x - 0.05) < 1e-9 for m in cubes)
 
+    # The CLI's map of the same bag (every frame, no labels) is what the node must end with.
+    cli_dir = tmp_path / "cli"
+    subprocess.run([CLI, "map", str(office_bag), "-o", str(cli_dir), "--no-labels", "--no-renders"],
+                   check=True, capture_output=True)
+    occupied = int(info_lines(cli_dir / "map.smap")[2].split(":")[1].split()[0])
+    # The last frame's integration may still be running when its status arrives: a cloud
+    # published once it is done has every occupied voxel of that map.
+    wait_for(lambda: clouds and clouds[-1].width == occupied, 60,
+             f"a voxel cloud of all {occupied} occupied voxels")
+
     save = rospy.ServiceProxy("/sonomap/save", Trigger)
     saved = save()
     assert saved.success, saved.message
     assert (out_dir / "map.smap").exists() and (out_dir / "config.yaml").exists()
     shutil.move(str(out_dir / "map.smap"), str(tmp_path / "saved.smap"))
+    assert (tmp_path / "saved.smap").read_bytes() == (cli_dir / "map.smap").read_bytes()
 
     assert node.stop() == 0, node.output()
-    # The node's final map equals the CLI's of the same bag (every frame, no labels).
-    cli_dir = tmp_path / "cli"
-    subprocess.run([CLI, "map", str(office_bag), "-o", str(cli_dir), "--no-labels", "--no-renders"],
-                   check=True, capture_output=True)
+    # The node's final map equals the CLI's.
     assert info_lines(out_dir / "map.smap") == info_lines(cli_dir / "map.smap")
     assert (out_dir / "map.smap").read_bytes() == (cli_dir / "map.smap").read_bytes()
-    # The voxel cloud of the last snapshot has every occupied voxel of the saved map.
-    occupied = int(info_lines(tmp_path / "saved.smap")[2].split(":")[1].split()[0])
-    assert clouds[-1].width == occupied
 
 
 def test_reset_clears_the_map_and_the_counts(master, office_bag, tmp_path):
