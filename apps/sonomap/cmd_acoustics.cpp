@@ -32,6 +32,7 @@ struct AcousticsArgs {
   double pressure_kpa = 101.325;
   bool no_air = false;
   bool no_envelope = false;
+  bool no_object_completion = false;
   std::string unknown_material;
   std::string mesh_path;
   std::string report_path;
@@ -57,6 +58,7 @@ void runAcoustics(const AcousticsArgs& args) {
   o.reverberation.air_absorption = !args.no_air;
   o.unknown_material = args.unknown_material;
   o.envelope.enabled = !args.no_envelope;
+  o.envelope.complete_objects = !args.no_object_completion;
   if (Status s = o.reverberation.atmosphere.validate(); !s) fail(s.error());
   const auto report = orFail(acoustics::analyzeRoom(m, db, assignment, o));
   if (!args.report_path.empty()) orFail(acoustics::writeReportJson(report, args.report_path));
@@ -202,6 +204,9 @@ void registerAcousticsCommands(CLI::App& app) {
   a->add_flag("--no-envelope", acoustics_args->no_envelope,
               "Do not close a scan that is not closed with its envelope (floor, ceiling, walls): "
               "use the observed free volume and the observed surfaces");
+  a->add_flag("--no-object-completion", acoustics_args->no_object_completion,
+              "With the envelope, leave the furniture as seen (do not complete the hidden part "
+              "of a seat or table top within the extent seen of it)");
   a->add_option("--unknown-material", acoustics_args->unknown_material,
                 "Material of surfaces without a category (default: the mean of the known ones)");
   a->add_option("--mesh", acoustics_args->mesh_path,

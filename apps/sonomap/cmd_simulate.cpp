@@ -33,6 +33,7 @@ struct SceneArgs {
   double resolution_m = 0.05;  // meshes
   double scale_m_per_unit = 1.0;
   bool no_envelope = false;
+  bool no_object_completion = false;
 };
 
 // The air the sound travels through (ISO 9613-1 absorption).
@@ -111,6 +112,7 @@ LoadedScene loadScene(const SceneArgs& args) {
   so.default_scattering = args.scattering;
   so.unknown_material = args.unknown_material;
   so.envelope.enabled = !args.no_envelope;
+  so.envelope.complete_objects = !args.no_object_completion;
   auto scene = orFail(simulation::AcousticScene::build(m, db, assignment, so));
   return {std::move(m), std::move(db), std::move(assignment), std::move(scene)};
 }
@@ -128,6 +130,9 @@ void addSceneOptions(CLI::App& s, SceneArgs& a) {
                "Metres per mesh unit for a mesh input (0.001 for millimetres; default 1)");
   s.add_flag("--no-envelope", a.no_envelope,
              "Do not close an open scan with its room envelope (sound leaves through its holes)");
+  s.add_flag("--no-object-completion", a.no_object_completion,
+             "With the envelope, leave the furniture as seen (hidden parts of seats and table "
+             "tops stay air)");
 }
 
 /// "x,y,z" in metres.
@@ -219,6 +224,7 @@ void runSimulate(const SimulateArgs& args) {
   acoustics::RoomAcousticsOptions ro;
   ro.unknown_material = args.scene.unknown_material;
   ro.envelope.enabled = !args.scene.no_envelope;
+  ro.envelope.complete_objects = !args.scene.no_object_completion;
   ro.reverberation.atmosphere = options.atmosphere;
   ro.reverberation.air_absorption = options.air_absorption;
   const auto reference =

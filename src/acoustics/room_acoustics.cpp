@@ -209,6 +209,7 @@ nlohmann::json envelopeJson(const EnvelopeSummary& e, double res) {
           {"height_m", e.ceiling_z_m - e.floor_z_m},
           {"footprint_area_m2", e.footprint_area_m2},
           {"inferred_unknown_cells", e.inferred_unknown},
+          {"inferred_object_cells", e.object_cells},
           {"cell_area_m2", res * res},
           {"planes", planes}};
 }

@@ -298,6 +298,90 @@ void closeGrid(const std::vector<std::uint8_t>& cls, RoomEnvelope& env) {
   }
 }
 
+/// Completes the horizontal cross-sections of the furniture inside the envelope: per z layer, the
+/// 4-connected components of observed occupied cells of known category over interior columns;
+/// the unknown cells inside a component's bounding rectangle become occupied with the
+/// component's most frequent category. A robot path sees a chair's seat only where its back does
+/// not hide it, and a table top's far part only from the far side; the hidden part of a
+/// cross-section lies within the extent seen of it (rectangular furniture). Free cells are never
+/// changed. Returns the number of cells added.
+std::size_t completeObjectLayers(const std::vector<std::uint8_t>& cls, const EnvelopeGeometry& e,
+                                 const EnvelopeOptions& o, RoomEnvelope& env) {
+  OccupancyGrid& g = env.closed;
+  const int nx = g.nx(), ny = g.ny();
+  const auto max_cells =
+      static_cast<std::size_t>(o.object_max_rectangle_m2 / (g.resolution_m() * g.resolution_m()));
+  const std::ptrdiff_t up = g.stride(0, 0, 1);
+  std::size_t added = 0;
+  std::vector<std::uint8_t> seen(static_cast<std::size_t>(nx) * ny);
+  std::vector<std::pair<int, int>> stack;
+  // Mark changes only after a layer's components are all found, so that cells added for one
+  // component never join another.
+  std::vector<std::pair<std::size_t, std::uint8_t>> fills;
+  for (int z = e.floor_z + 1; z < e.ceiling_z; ++z) {
+    const auto object_cell = [&](int x, int y) {
+      const std::size_t i = g.index(x, y, z);
+      return cls[i] == kInteriorCell && g.occupied(i) && !env.inferred[i] &&
+             g.category(i) < kNumCategories;
+    };
+    std::fill(seen.begin(), seen.end(), 0);
+    fills.clear();
+    for (int y0 = 1; y0 < ny - 1; ++y0)
+      for (int x0 = 1; x0 < nx - 1; ++x0) {
+        const std::size_t c0 = static_cast<std::size_t>(x0) + static_cast<std::size_t>(nx) * y0;
+        if (seen[c0] || !object_cell(x0, y0)) continue;
+        seen[c0] = 1;
+        std::size_t cells = 0;
+        stack.assign(1, {x0, y0});
+        int xmin = x0, xmax = x0, ymin = y0, ymax = y0;
+        std::array<std::size_t, kNumCategories> votes{};
+        std::size_t horizontal = 0;  // cells with observed free space right above or below
+        while (!stack.empty()) {
+          const auto [x, y] = stack.back();
+          stack.pop_back();
+          ++cells;
+          const std::size_t i = g.index(x, y, z);
+          ++votes[g.category(i)];
+          horizontal += g.free(i + up) || g.free(i - up);
+          xmin = std::min(xmin, x), xmax = std::max(xmax, x);
+          ymin = std::min(ymin, y), ymax = std::max(ymax, y);
+          constexpr int kSteps[4][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
+          for (const auto& s : kSteps) {
+            const int xn = x + s[0], yn = y + s[1];
+            const std::size_t cn = static_cast<std::size_t>(xn) + static_cast<std::size_t>(nx) * yn;
+            if (seen[cn] || !object_cell(xn, yn)) continue;
+            seen[cn] = 1;
+            stack.emplace_back(xn, yn);
+          }
+        }
+        const auto rectangle =
+            static_cast<std::size_t>(xmax - xmin + 1) * static_cast<std::size_t>(ymax - ymin + 1);
+        // Only horizontal surfaces (a seat, a table top): the cross-sections of a cabinet's
+        // sides or a chair's back end where the scan stopped seeing them, not at the object's
+        // edge, and their rectangles would vary from layer to layer.
+        if (cells < 2 || rectangle > max_cells ||
+            static_cast<double>(horizontal) <
+                o.object_min_horizontal_share * static_cast<double>(cells))
+          continue;
+        const auto category =
+            static_cast<std::uint8_t>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+        for (int y = ymin; y <= ymax; ++y)
+          for (int x = xmin; x <= xmax; ++x) {
+            const std::size_t i = g.index(x, y, z);
+            if (cls[i] == kInteriorCell && g.state(i) == OccupancyGrid::kUnknown)
+              fills.emplace_back(i, category);
+          }
+      }
+    for (const auto& [i, category] : fills) {
+      if (env.inferred[i]) continue;  // overlapping rectangles
+      g.set(i, OccupancyGrid::kOccupied, category);
+      env.inferred[i] = 1;
+      ++added;
+    }
+  }
+  return added;
+}
+
 /// The interior (enclosedInterior: enclosed solid pockets such as a closed cabinet's inside
 /// excluded) becomes free, so that the inferred planes face free space like observed ones.
 void freeInterior(OccupancyGrid& g) {
@@ -368,6 +452,7 @@ Expected<RoomEnvelope> buildRoomEnvelope(const OccupancyGrid& g, const SurfaceSu
   const std::vector<std::uint8_t> cls = classifyCells(g, e);
   closeGrid(cls, env);
   inferMaterials(cls, env);
+  if (o.complete_objects) env.summary.object_cells = completeObjectLayers(cls, e, o, env);
   freeInterior(env.closed);
   describePlanes(g, e, env.summary);
   countPlaneCells(cls, env);

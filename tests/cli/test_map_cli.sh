@@ -24,6 +24,15 @@ aerr=$(sed -n 's/^surface area: .* true: error \([-+0-9.]*\)%$/\1/p' "$tmp/demo.
 check "demo surface area within 5% of the truth (got ${aerr:-none})" within5 "$aerr"
 "$bin" acoustics "$tmp/demo/map.smap" --json >"$tmp/acoustics.json"
 check "acoustics uses the envelope" grep -q '"volume_method": "envelope"' "$tmp/acoustics.json"
+# The chairs' seats hidden behind their backs are completed (11.0 % without on this short scan).
+rerr=$(sed -n 's/^largest Sabine RT60 error: \([-+0-9.]*\)%$/\1/p' "$tmp/demo.txt")
+check "demo Sabine RT60 within 7% of the closed form in every band (got ${rerr:-none})" \
+  awk -v e="${rerr:-100}" 'BEGIN { exit !(e >= -7 && e <= 7) }'
+check "acoustics completes hidden furniture" \
+  grep -Eq '"inferred_object_cells": [1-9]' "$tmp/acoustics.json"
+"$bin" acoustics "$tmp/demo/map.smap" --json --no-object-completion >"$tmp/acoustics_nc.json"
+check "acoustics --no-object-completion adds no furniture" \
+  grep -q '"inferred_object_cells": 0' "$tmp/acoustics_nc.json"
 "$bin" acoustics "$tmp/demo/map.smap" --json --no-envelope >"$tmp/acoustics_off.json"
 check "acoustics --no-envelope keeps the observed free volume" \
   grep -q '"volume_method": "observed_free"' "$tmp/acoustics_off.json"

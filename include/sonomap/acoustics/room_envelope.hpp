@@ -41,6 +41,15 @@ struct EnvelopeOptions {
   /// Columns occupied over this share of the floor-to-ceiling height are walls that cut the
   /// footprint (furniture is lower; a full-height wall separates the legs of an L).
   double full_height_share = 0.6;
+  /// Complete the furniture's horizontal cross-sections inside the envelope: the unknown cells
+  /// within the bounding rectangle of what was seen of each (a seat behind its chair's back).
+  bool complete_objects = true;
+  /// Cross-sections whose rectangle is larger than this are left alone (several pieces of
+  /// furniture touching, a kitchen counter run with its shadow).
+  double object_max_rectangle_m2 = 2.0;
+  /// ... and so are those of which less than this share has observed free space right above or
+  /// below (not a horizontal surface: the sides of a cabinet, a chair's back).
+  double object_min_horizontal_share = 0.3;
 };
 
 /// Plane ids of the envelope's boundary cells.
@@ -76,6 +85,7 @@ struct EnvelopeSummary {
   double ceiling_z_m = 0.0;          ///< voxel centres of the ceiling layer
   double footprint_area_m2 = 0.0;    ///< (interior columns + half the wall ring) * res^2
   std::size_t inferred_unknown = 0;  ///< inferred cells on planes without an observed material
+  std::size_t object_cells = 0;      ///< furniture cells added by completing cross-sections
 };
 
 struct RoomEnvelope {

@@ -229,6 +229,103 @@ TEST(AcousticsEnvelope, PlaneWithoutObservedMaterialIsInferredUnknown) {
   EXPECT_EQ(r->envelope->inferred_unknown, 30u * 20u);
 }
 
+/// A chair in the shoebox with holes: a seat of 9 x 9 cells at z 8-9 (two layers), a back of
+/// 9 x 1 cells on its y = 29 side up to z 19. Seen from the +y side, the back hides the seat's
+/// part x >= 22, y <= 27 and the air above it (unseen, `hidden`); the rest of the seat is a
+/// seen L (the rim along x < 22 and the row y = 28 under the back).
+struct ChairScene {
+  static constexpr int x0 = 20, x1 = 29, y0 = 20, y1 = 29;  // [x0, x1) x [y0, y1)
+  static bool seat(int x, int y, int z) {
+    return x >= x0 && x < x1 && y >= y0 && y < y1 && (z == 8 || z == 9);
+  }
+  static bool back(int x, int y, int z) { return x >= x0 && x < x1 && y == y1 && z >= 8 && z < 20; }
+  static bool hidden(int x, int y, int z) {
+    return x >= 22 && x < x1 && y >= y0 && y <= 27 && z >= 8 && z < 20;
+  }
+  static map::VoxelMap make(bool seen_completely) {
+    RoomSpec s = shoeboxWithHoles();
+    if (!seen_completely) {
+      s.unseen = [room = s.unseen](int x, int y, int z) {
+        return room(x, y, z) || hidden(x, y, z);
+      };
+    }
+    map::VoxelMap m = makeRoom(s);
+    for (int z = 8; z < 20; ++z)
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+          if (!seen_completely && hidden(x, y, z)) continue;
+          if (seat(x, y, z) || back(x, y, z))
+            test::setOccupied(m, {x, y, z}, static_cast<std::uint8_t>(Category::kChair));
+        }
+    return m;
+  }
+};
+
+TEST(AcousticsEnvelope, HiddenPartOfAFurnitureCrossSectionIsCompletedWithinWhatWasSeen) {
+  const auto seen = ChairScene::make(true);
+  const auto occluded = ChairScene::make(false);
+  const auto full = analyzeRoom(seen, db(), MaterialAssignment::paperDefault());
+  const auto open = analyzeRoom(occluded, db(), MaterialAssignment::paperDefault());
+  RoomAcousticsOptions no_completion;
+  no_completion.envelope.complete_objects = false;
+  const auto bare = analyzeRoom(occluded, db(), MaterialAssignment::paperDefault(), no_completion);
+  ASSERT_TRUE(full.ok() && open.ok() && bare.ok());
+  ASSERT_EQ(open->volume.method, VolumeMethod::kEnvelope) << open->envelope_status;
+  const auto carpet = [](const RoomAcousticsReport& r) {
+    for (const auto& m : r.materials)
+      if (m.name == "carpet") return m;
+    ADD_FAILURE() << "no carpet row";
+    return MaterialReport{};
+  };
+  // The hidden seat cells (7 x 8 per layer) are added as chair; the air above them becomes free,
+  // so the closed scan is the completely seen one (both also have the room's holes closed).
+  EXPECT_EQ(open->envelope->object_cells, 2u * 7 * 8);
+  EXPECT_NEAR(carpet(*open).area_m2, carpet(*full).area_m2, 1e-6);
+  EXPECT_NEAR(open->surface_area_m2, full->surface_area_m2, 1e-6);
+  EXPECT_NEAR(open->volume.volume_m3, full->volume.volume_m3, 1e-9);
+  // Inferred: at least the hidden part's top and bottom, 7 x 8 cells less half a cell along its
+  // two free edges (8 + 7 cells), each.
+  EXPECT_GT(carpet(*open).inferred_area_m2, 2 * (7 * 8 - 0.5 * 15) * 0.05 * 0.05 - 1e-6);
+  // Without the completion the hidden seat is air: its top and bottom are missing.
+  EXPECT_EQ(bare->envelope->object_cells, 0u);
+  EXPECT_LT(carpet(*bare).area_m2, carpet(*full).area_m2 - 2 * 7 * 8 * 0.05 * 0.05 + 1e-6);
+  const auto j = nlohmann::json::parse(reportToJson(*open));
+  EXPECT_EQ(j["envelope"]["inferred_object_cells"], 2 * 7 * 8);
+}
+
+TEST(AcousticsEnvelope, CompletionNeverFillsSeenAirNorLargeRectanglesNorVerticalSections) {
+  // An L-shaped table top at z = 14 (or a block of three layers, 13-15), its notch seen free but
+  // for the first notch_unseen_cells columns (x) at z = 14.
+  const auto l_table = [](std::size_t notch_unseen_cells, double max_rectangle_m2, int layers) {
+    RoomSpec s = shoeboxWithHoles();
+    const auto top = [](int x, int y) {
+      return x >= 30 && x < 60 && y >= 30 && y < 50 && !(x >= 45 && y >= 40);
+    };
+    s.unseen = [room = s.unseen, notch_unseen_cells](int x, int y, int z) {
+      return room(x, y, z) || (z == 14 && x >= 45 &&
+                               x < 45 + static_cast<int>(notch_unseen_cells) && y >= 40 && y < 50);
+    };
+    map::VoxelMap m = makeRoom(s);
+    for (int z = 15 - layers / 2 - 1; z < 15 + layers / 2; ++z)
+      for (int y = 30; y < 50; ++y)
+        for (int x = 30; x < 60; ++x)
+          if (top(x, y))
+            test::setOccupied(m, {x, y, z}, static_cast<std::uint8_t>(Category::kFurniture));
+    RoomAcousticsOptions o;
+    o.envelope.object_max_rectangle_m2 = max_rectangle_m2;
+    auto r = analyzeRoom(m, db(), MaterialAssignment::paperDefault(), o);
+    EXPECT_TRUE(r.ok());
+    return r->envelope->object_cells;
+  };
+  EXPECT_EQ(l_table(0, 2.0, 1), 0u);       // the notch was seen: nothing to add
+  EXPECT_EQ(l_table(5, 2.0, 1), 5u * 10);  // 5 unseen notch columns: added
+  // A 1.5 x 1 m rectangle is larger than 1 m^2: left alone.
+  EXPECT_EQ(l_table(5, 1.0, 1), 0u);
+  // The middle layer of a block has occupied cells above and below: a vertical section (the
+  // walls of a cabinet), where the scan's extent says nothing about the object's.
+  EXPECT_EQ(l_table(5, 2.0, 3), 0u);
+}
+
 TEST(AcousticsEnvelope, WithoutACeilingTheObservedFreeVolumeStaysAndTheReportSaysWhy) {
   RoomSpec s;
   s.unseen = [nz = s.nz](int, int, int z) { return z == nz; };
