@@ -461,7 +461,7 @@ py::object jsonLoads(const std::string& text) {
 
 py::object roomAcoustics(const map::VoxelMap& m, double temperature_c, double humidity_percent,
                          double pressure_kpa, bool air_absorption, bool envelope,
-                         const std::string& unknown_material,
+                         bool complete_objects, const std::string& unknown_material,
                          const std::optional<std::string>& materials,
                          const std::optional<std::string>& assignment) {
   const auto [db, as] = loadMaterials(materials, assignment, m);
@@ -470,6 +470,7 @@ py::object roomAcoustics(const map::VoxelMap& m, double temperature_c, double hu
   o.reverberation.air_absorption = air_absorption;
   o.unknown_material = unknown_material;
   o.envelope.enabled = envelope;
+  o.envelope.complete_objects = complete_objects;
   check(o.reverberation.atmosphere.validate());
   std::string json;
   {
@@ -488,20 +489,22 @@ Expected<simulation::AcousticScene> buildScene(const map::VoxelMap& m,
                                                const std::optional<std::string>& materials,
                                                const std::optional<std::string>& assignment,
                                                double scattering,
-                                               const std::string& unknown_material, bool envelope) {
+                                               const std::string& unknown_material, bool envelope,
+                                               bool complete_objects) {
   const auto [db, as] = loadMaterials(materials, assignment, m);
   simulation::SceneOptions so;
   so.default_scattering = scattering;
   so.unknown_material = unknown_material;
   so.envelope.enabled = envelope;
+  so.envelope.complete_objects = complete_objects;
   return simulation::AcousticScene::build(m, db, as, so);
 }
 
 py::object simulate(const MapPtr& m, const py::handle& sources_obj, const py::handle& receivers_obj,
                     std::size_t rays, int order, double duration_s, std::uint64_t seed, int threads,
                     double temperature_c, double humidity_percent, double pressure_kpa,
-                    bool air_absorption, bool envelope, double scattering, bool impulse_responses,
-                    const std::string& unknown_material,
+                    bool air_absorption, bool envelope, bool complete_objects, double scattering,
+                    bool impulse_responses, const std::string& unknown_material,
                     const std::optional<std::string>& materials,
                     const std::optional<std::string>& assignment) {
   if (!m) throw py::type_error("map: expected a sonomap.Map");
@@ -526,7 +529,8 @@ py::object simulate(const MapPtr& m, const py::handle& sources_obj, const py::ha
   std::string json;
   std::vector<std::vector<float>> irs;
   {
-    auto scene = buildScene(*m, materials, assignment, scattering, unknown_material, envelope);
+    auto scene = buildScene(*m, materials, assignment, scattering, unknown_material, envelope,
+                            complete_objects);
     Expected<simulation::SimulationResult> result =
         scene ? simulation::simulate(*scene, sources, receivers, o)
               : Expected<simulation::SimulationResult>(scene.error());
@@ -552,8 +556,8 @@ py::object simulate(const MapPtr& m, const py::handle& sources_obj, const py::ha
 py::list traceReflections(const MapPtr& m, const py::handle& origin_obj,
                           const py::handle& direction_obj, int bounces, double max_distance_m,
                           bool air_absorption, double temperature_c, double humidity_percent,
-                          double pressure_kpa, bool envelope, double scattering,
-                          const std::string& unknown_material,
+                          double pressure_kpa, bool envelope, bool complete_objects,
+                          double scattering, const std::string& unknown_material,
                           const std::optional<std::string>& materials,
                           const std::optional<std::string>& assignment) {
   if (!m) throw py::type_error("map: expected a sonomap.Map");
@@ -581,7 +585,8 @@ py::list traceReflections(const MapPtr& m, const py::handle& origin_obj,
     check(atmosphere.validate());
     o.air_attenuation_per_m = acoustics::airEnergyAttenuationBands_per_m(atmosphere);
   }
-  auto scene = buildScene(*m, materials, assignment, scattering, unknown_material, envelope);
+  auto scene = buildScene(*m, materials, assignment, scattering, unknown_material, envelope,
+                          complete_objects);
   if (!scene) throw LibraryError(scene.error().message);
   auto path = simulation::traceReflectionPath(*scene, origin[0], direction, o);
   if (!path) throw LibraryError(path.error().message);
@@ -1077,7 +1082,8 @@ PYBIND11_MODULE(sonomap, m) {
           "Center (3,) of the first occupied voxel along the ray, or None within max_range metres.")
       .def("acoustics", &roomAcoustics, "temperature_c"_a = 20.0, "humidity_percent"_a = 50.0,
            "pressure_kpa"_a = 101.325, "air_absorption"_a = true, "envelope"_a = true,
-           "unknown_material"_a = "", "materials"_a = py::none(), "assignment"_a = py::none(),
+           "complete_objects"_a = true, "unknown_material"_a = "", "materials"_a = py::none(),
+           "assignment"_a = py::none(),
            "The room acoustics report (as `sonomap acoustics --json`) as a dict.")
       .def("__repr__", [](const map::VoxelMap& self) {
         return fmt::format("<sonomap.Map resolution_m={} occupied={}>", self.resolution_m(),
@@ -1095,8 +1101,9 @@ PYBIND11_MODULE(sonomap, m) {
       "simulate", &simulate, "map"_a, "sources"_a, "receivers"_a, "rays"_a = 100000, "order"_a = 3,
       "duration_s"_a = 2.0, "seed"_a = 1, "threads"_a = 0, "temperature_c"_a = 20.0,
       "humidity_percent"_a = 50.0, "pressure_kpa"_a = 101.325, "air_absorption"_a = true,
-      "envelope"_a = true, "scattering"_a = 0.1, "impulse_responses"_a = true,
-      "unknown_material"_a = "", "materials"_a = py::none(), "assignment"_a = py::none(),
+      "envelope"_a = true, "complete_objects"_a = true, "scattering"_a = 0.1,
+      "impulse_responses"_a = true, "unknown_material"_a = "", "materials"_a = py::none(),
+      "assignment"_a = py::none(),
       "Image sources + ray tracing between every source and receiver ((N,3) positions, metres). "
       "Returns the `sonomap simulate --json` dict plus impulse_responses (list of float32 arrays, "
       "source-major) and sample_rate_hz.");
@@ -1104,8 +1111,8 @@ PYBIND11_MODULE(sonomap, m) {
   m.def("trace", &traceReflections, "map"_a, "origin"_a, "direction"_a, "bounces"_a = 3,
         "max_distance_m"_a = 100.0, "air_absorption"_a = true, "temperature_c"_a = 20.0,
         "humidity_percent"_a = 50.0, "pressure_kpa"_a = 101.325, "envelope"_a = true,
-        "scattering"_a = 0.1, "unknown_material"_a = "", "materials"_a = py::none(),
-        "assignment"_a = py::none(),
+        "complete_objects"_a = true, "scattering"_a = 0.1, "unknown_material"_a = "",
+        "materials"_a = py::none(), "assignment"_a = py::none(),
         "An acoustic ray from a microphone at origin along direction ((3,) vector, or "
         "(azimuth_deg, elevation_deg)), reflected specularly up to `bounces` times: the "
         "segments of `sonomap trace --json` (start, end, length_m, distance_m, reflects, "

@@ -18,6 +18,9 @@ def test_acoustics_equals_cli(cli, cli_map_path):
     warm = m.acoustics(temperature_c=30.0, envelope=False)
     assert warm == json.loads(
         run_cli(cli, "acoustics", "--json", "--temperature", "30", "--no-envelope", str(cli_map_path)))
+    bare = m.acoustics(complete_objects=False)
+    assert bare == json.loads(
+        run_cli(cli, "acoustics", "--json", "--no-object-completion", str(cli_map_path)))
 
 
 def test_simulate(cli, cli_map_path):
