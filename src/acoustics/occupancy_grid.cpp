@@ -36,6 +36,12 @@ Expected<OccupancyGrid> OccupancyGrid::build(const map::VoxelMap& map,
   }
   g.state_.assign(static_cast<std::size_t>(total), kUnknown);
   g.category_.assign(static_cast<std::size_t>(total), kUnknownLabel);
+  // Surface positions only when some voxel has one (maps before file version 3 have none).
+  bool any_surface = false;
+  map.forEachBlock([&](const map::VoxelKey&, const map::VoxelBlock& block) {
+    for (const auto& a : block.attributes) any_surface = any_surface || a.surface_count > 0;
+  });
+  if (any_surface) g.surface_.assign(static_cast<std::size_t>(total), {});
   // Block by block over the observed bits: no per-voxel hash lookup or view construction.
   const auto& model = map.model();
   const std::ptrdiff_t sy = g.stride(0, 1, 0), sz = g.stride(0, 0, 1);
@@ -52,6 +58,8 @@ Expected<OccupancyGrid> OccupancyGrid::build(const map::VoxelMap& map,
         g.state_[cell] = kOccupied;
         const map::VoxelAttributes* a = block.findAttributes(i);
         g.category_[cell] = a ? a->histogram.material() : kUnknownLabel;
+        if (any_surface && a != nullptr && a->surface_count > 0)
+          g.surface_[cell] = a->surface_offset;
       } else {
         g.state_[cell] = kFree;
       }

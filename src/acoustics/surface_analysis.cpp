@@ -114,9 +114,10 @@ SurfaceSummary analyzeSurfaces(const OccupancyGrid& g, const SurfaceOptions& opt
 
     // Area: each free face counts its projection onto the surface, |n . e_face| res^2 (a plane
     // at any angle gets its true area; the plain face count would give the staircase area
-    // (|nx| + |ny| + |nz|) A). The edge term moves the surface half a voxel into the occupied
-    // layer: a face edge where the free region turns convex (room corners) grows by res/2, one
-    // where it turns concave (furniture edges) shrinks by res/2; on planes they cancel.
+    // (|nx| + |ny| + |nz|) A). The edge term moves the surface into the occupied layer: a face
+    // edge where the free region turns convex (room corners) grows up to the neighbouring
+    // surface's position in its voxel (res/2 where unknown), one where it turns concave
+    // (furniture edges) shrinks by res/2; on planes they cancel.
     double area = 0;
     for (int f = 0; f < 6; ++f) {
       if (!(mask & (1u << f))) continue;
@@ -138,7 +139,9 @@ SurfaceSummary analyzeSurfaces(const OccupancyGrid& g, const SurfaceOptions& opt
             const std::size_t w =
                 static_cast<std::size_t>(static_cast<std::ptrdiff_t>(u) + face_stride[f]);
             if (states[w] == OccupancyGrid::kOccupied) {
-              k += 1;
+              // Into the neighbouring surface's voxel, up to that surface (half of it where
+              // its position is unknown).
+              k += 2.0 * (0.5 + s * g.surfaceOffset(w, other));
             } else if (states[u] == OccupancyGrid::kFree) {
               k -= 1;
             }
@@ -223,21 +226,25 @@ VolumeSummary analyzeVolume(const OccupancyGrid& g) {
   std::array<std::ptrdiff_t, 6> face_stride{};
   for (int f = 0; f < 6; ++f)
     face_stride[f] = g.stride(kFaceDirections[f][0], kFaceDirections[f][1], kFaceDirections[f][2]);
+  // The boundary layer's share of the room: per face towards the interior, the part of the
+  // occupied voxel between its surface and that face (1/2 where the position is unknown: the
+  // surface in the middle of the layer).
+  double boundary_voxels = 0.0;
   for (std::size_t i = 0; i < states.size(); ++i) {
     if (interior[i]) {
       ++out.interior_voxels;
     } else if (states[i] == OccupancyGrid::kOccupied) {
       for (int f = 0; f < 6; ++f) {
-        out.interior_faces +=
-            interior[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(i) + face_stride[f])];
+        if (!interior[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(i) + face_stride[f])])
+          continue;
+        ++out.interior_faces;
+        const int axis = f / 2, sign = kFaceDirections[f][axis];
+        boundary_voxels += 0.5 - sign * g.surfaceOffset(i, axis);
       }
     }
   }
   if (out.interior_voxels > 0) {
-    // The surface lies in the middle of the boundary layer: each face adds half a voxel.
-    out.enclosed_m3 =
-        (static_cast<double>(out.interior_voxels) + 0.5 * static_cast<double>(out.interior_faces)) *
-        res3;
+    out.enclosed_m3 = (static_cast<double>(out.interior_voxels) + boundary_voxels) * res3;
   }
   // A closed room holds most of the free space seen; a small closed pocket (inside a chair, a
   // cabinet seen through a gap) in an open map is not the room.

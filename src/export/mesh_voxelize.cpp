@@ -1,8 +1,11 @@
 #include "sonomap/export/mesh_voxelize.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -119,9 +122,58 @@ Status checkGridSize(const TriangleMesh& mesh, const std::vector<Eigen::Vector3d
       unitHint(extent_m.maxCoeff()));
 }
 
-/// Marks every voxel triangle abc (voxel units, key space) overlaps occupied with `category`.
+/// Per voxel: the sum of area x centroid and the area of the mesh inside it (voxel units).
+using SurfaceSums = std::unordered_map<map::VoxelKey, Eigen::Vector4d, map::VoxelKeyHash>;
+
+/// Area x centroid and area of triangle abc clipped to the unit box at `lo` (Sutherland-Hodgman
+/// against its 6 planes, inclusive: a triangle on a face the box owns keeps its area).
+Eigen::Vector4d clippedAreaMoments(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                   const Eigen::Vector3d& c, const Eigen::Vector3d& lo) {
+  // Each plane adds at most one vertex: 3 + 6.
+  constexpr int kMaxVertices = 9;
+  std::array<Eigen::Vector3d, kMaxVertices> poly{a, b, c}, next{};
+  int n = 3;
+  for (int axis = 0; axis < 3 && n > 0; ++axis) {
+    for (int side = 0; side < 2 && n > 0; ++side) {
+      // Signed distance inside the plane: x - lo (side 0) or lo + 1 - x (side 1).
+      const auto inside = [&](const Eigen::Vector3d& p) {
+        return side == 0 ? p[axis] - lo[axis] : lo[axis] + 1.0 - p[axis];
+      };
+      int m = 0;
+      for (int i = 0; i < n && m < kMaxVertices; ++i) {
+        const Eigen::Vector3d& p = poly[i];
+        const Eigen::Vector3d& q = poly[(i + 1) % n];
+        const double dp = inside(p), dq = inside(q);
+        if (dp >= 0) next[m++] = p;
+        if ((dp >= 0) != (dq >= 0) && m < kMaxVertices) next[m++] = p + (q - p) * (dp / (dp - dq));
+      }
+      poly.swap(next);
+      n = m;
+    }
+  }
+  Eigen::Vector4d out = Eigen::Vector4d::Zero();
+  for (int i = 1; i + 1 < n; ++i) {
+    const double area = 0.5 * (poly[i] - poly[0]).cross(poly[i + 1] - poly[0]).norm();
+    out.head<3>() += area * (poly[0] + poly[i] + poly[i + 1]) / 3.0;
+    out[3] += area;
+  }
+  if (out[3] <= 0.0 && n > 0) {
+    // A triangle that only touches the box (an edge or a corner): its points, with no weight
+    // against any real area.
+    constexpr double kTouchWeight = 1e-9;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n; ++i) mean += poly[i];
+    out.head<3>() = kTouchWeight * mean / static_cast<double>(n);
+    out[3] = kTouchWeight;
+  }
+  return out;
+}
+
+/// Marks every voxel triangle abc (voxel units, key space) overlaps occupied with `category`,
+/// and adds the triangle's area inside each to `sums`.
 void rasterizeTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
-                       std::uint8_t category, const Rgb8* color, map::VoxelMap& m) {
+                       std::uint8_t category, const Rgb8* color, map::VoxelMap& m,
+                       SurfaceSums& sums) {
   const float occupied = m.model().clamp_max;
   const Eigen::Vector3d n = (b - a).cross(c - a);
   const Eigen::Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
@@ -159,6 +211,8 @@ void rasterizeTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const
           continue;
         m.setLogOdds(k, occupied);
         m.addObservation(k, color, category);
+        sums.try_emplace(k, Eigen::Vector4d::Zero()).first->second +=
+            clippedAreaMoments(a, b, c, Eigen::Vector3d(k.x, k.y, k.z));
       }
     }
   }
@@ -279,6 +333,7 @@ Expected<VoxelizedMesh> voxelizeMesh(const TriangleMesh& mesh,
 
   map::VoxelMap& m = out.map;
   const double inv = 1.0 / res;
+  SurfaceSums surface_sums;
   for (const auto& t : mesh.triangles) {
     ++out.stats.triangles;
     // Voxel units (key space): boxes are [k, k + 1) exactly, so a wall on a voxel boundary in
@@ -301,7 +356,14 @@ Expected<VoxelizedMesh> voxelizeMesh(const TriangleMesh& mesh,
                static_cast<std::uint8_t>((ca.g + cb.g + cc.g + 1) / 3),
                static_cast<std::uint8_t>((ca.b + cb.b + cc.b + 1) / 3)};
     }
-    rasterizeTriangle(a, b, c, category, has_color ? &color : nullptr, m);
+    rasterizeTriangle(a, b, c, category, has_color ? &color : nullptr, m, surface_sums);
+  }
+  // Each voxel's surface position: the area-weighted centroid of the mesh inside it, so that a
+  // wall keeps its place within its voxel layer (the volume and area analysis use it).
+  for (const auto& [k, sum] : surface_sums) {
+    const Eigen::Vector3d centroid = sum.head<3>() / sum[3];
+    m.attributesFor(k).setSurfaceOffset(centroid.x() - k.x - 0.5, centroid.y() - k.y - 0.5,
+                                        centroid.z() - k.z - 0.5);
   }
   out.stats.occupied_voxels = m.stats().occupied_voxels;
   if (out.stats.occupied_voxels == 0)

@@ -21,9 +21,11 @@ static_assert(std::endian::native == std::endian::little,
 constexpr char kMagic[8] = {'S', 'O', 'N', 'O', 'M', 'A', 'P', '\0'};
 constexpr char kEndMagic[8] = {'S', 'M', 'A', 'P', 'E', 'N', 'D', '\0'};
 constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 6 * 8 + 8 + 4;
-// One voxel's attribute record: u16 sums, u8 count, u8 histogram (version 2); u32 sums, u16 count,
-// u16 histogram (version 1).
-constexpr std::size_t kAttributeBytes = 3 * 2 + 1 + MaterialHistogram::kBins;
+// One voxel's attribute record: u16 sums, u8 count, u8 histogram, i8 surface offsets, u8 surface
+// count (version 3); the same without the surface (version 2); u32 sums, u16 count, u16 histogram
+// (version 1).
+constexpr std::size_t kAttributeBytesV2 = 3 * 2 + 1 + MaterialHistogram::kBins;
+constexpr std::size_t kAttributeBytes = kAttributeBytesV2 + 3 + 1;
 constexpr std::size_t kAttributeBytesV1 = 3 * 4 + 2 + MaterialHistogram::kBins * 2;
 constexpr std::uint32_t kOldestMapFileVersion = 1;
 
@@ -132,6 +134,8 @@ std::string serializeMap(const VoxelMap& map) {
       w.put(a.sum_b);
       w.put(a.color_count);
       for (auto c : a.histogram.counts()) w.put(c);
+      for (auto d : a.surface_offset) w.put(d);
+      w.put(a.surface_count);
     }
   }
   const std::uint32_t payload_crc =
@@ -151,8 +155,9 @@ Status checkColorSums(const std::uint32_t (&sum)[3], std::uint32_t count, const 
   return {};
 }
 
-// A version-2 record, as the map holds it.
-Status readAttributes(Reader& r, VoxelAttributes& a, const std::string& what) {
+// A version-3 record, as the map holds it, or a version-2 one (no surface position: unknown).
+Status readAttributes(Reader& r, VoxelAttributes& a, std::uint32_t version,
+                      const std::string& what) {
   const std::size_t record_at = r.offset();
   std::array<MaterialHistogram::Count, MaterialHistogram::kBins> counts{};
   r.get(a.sum_r, "color");
@@ -161,6 +166,19 @@ Status readAttributes(Reader& r, VoxelAttributes& a, const std::string& what) {
   r.get(a.color_count, "color count");
   for (auto& c : counts) r.get(c, "histogram");
   a.histogram.setCounts(counts);
+  if (version >= 3) {
+    for (auto& d : a.surface_offset) r.get(d, "surface offset");
+    r.get(a.surface_count, "surface count");
+    const bool in_range = std::all_of(a.surface_offset.begin(), a.surface_offset.end(),
+                                      [](std::int8_t d) { return d >= -127; });
+    const bool zero = std::all_of(a.surface_offset.begin(), a.surface_offset.end(),
+                                  [](std::int8_t d) { return d == 0; });
+    if (!in_range || a.surface_count > VoxelAttributes::kMaxColorCount ||
+        (a.surface_count == 0 && !zero)) {
+      return makeError("{}: invalid surface position at byte {}", what,
+                       record_at + kAttributeBytesV2);
+    }
+  }
   if (a.color_count > VoxelAttributes::kMaxColorCount) {
     return makeError("{}: color count {} above {} at byte {}", what, a.color_count,
                      VoxelAttributes::kMaxColorCount, record_at + 6);
@@ -279,14 +297,17 @@ Expected<VoxelMap> deserializeMap(std::string_view bytes, const std::string& wha
       }
     }
     const int n = block.has_attributes.count();
-    const std::size_t record_bytes = version == 1 ? kAttributeBytesV1 : kAttributeBytes;
+    const std::size_t record_bytes = version == 1   ? kAttributeBytesV1
+                                     : version == 2 ? kAttributeBytesV2
+                                                    : kAttributeBytes;
     if (bytes.size() - r.offset() < static_cast<std::size_t>(n) * record_bytes) {
       return makeError("{}: truncated at byte {} (reading {} voxel attributes; file has {} bytes)",
                        what, r.offset(), n, bytes.size());
     }
     block.attributes.resize(static_cast<std::size_t>(n));
     for (VoxelAttributes& a : block.attributes) {
-      const Status read = version == 1 ? readAttributesV1(r, a, what) : readAttributes(r, a, what);
+      const Status read =
+          version == 1 ? readAttributesV1(r, a, what) : readAttributes(r, a, version, what);
       if (!read) return read.error();
     }
     map.blockAt(key) = std::move(block);

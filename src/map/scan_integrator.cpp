@@ -303,6 +303,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   VoxelKey attr_key{};
   VoxelBlock* attr_block = nullptr;
   VoxelAttributes* attributes = nullptr;
+  const auto inv_resolution_f = static_cast<float>(inv_resolution);
   auto addAttributes = [&](std::size_t i, const VoxelKey& key) {
     if (attributes == nullptr || key != attr_key) {
       const VoxelKey block_key = blockKeyOf(key);
@@ -314,6 +315,10 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
       attributes = &attr_block->attributesFor(localIndexOf(key));
       attr_key = key;
     }
+    const Eigen::Vector3f& p = points[i];
+    attributes->addSurfacePoint(p.x() * inv_resolution_f - static_cast<float>(key.x) - 0.5f,
+                                p.y() * inv_resolution_f - static_cast<float>(key.y) - 0.5f,
+                                p.z() * inv_resolution_f - static_cast<float>(key.z) - 0.5f);
     if (has_colors) attributes->addColor(cloud_W.colors[i]);
     if (has_categories) {
       attributes->histogram.add(cloud_W.categories[i],

@@ -144,8 +144,8 @@ expect_error "empty map file" "sonomap: error: empty.smap: file is empty (0 byte
 printf 'ply\nformat ascii 1.0\n' >foreign.smap
 expect_error "wrong magic" "sonomap: error: foreign.smap: not a sonomap map file (bad magic at byte 0)" info foreign.smap
 cp good.smap version.smap
-printf '\x03' | dd of=version.smap bs=1 seek=8 conv=notrunc 2>/dev/null
-expect_error "wrong version" "sonomap: error: version.smap: unsupported map file version 3 (this build reads versions 1 to 2)" info version.smap
+printf '\x04' | dd of=version.smap bs=1 seek=8 conv=notrunc 2>/dev/null
+expect_error "wrong version" "sonomap: error: version.smap: unsupported map file version 4 (this build reads versions 1 to 3)" info version.smap
 cp good.smap header.smap
 printf '\x55' | dd of=header.smap bs=1 seek=20 conv=notrunc 2>/dev/null
 expect_error "header checksum" "sonomap: error: header.smap: header checksum mismatch (byte 72): the file is corrupt" info header.smap

@@ -20,7 +20,8 @@ inline constexpr std::array<std::array<int, 3>, 6> kFaceDirections = {
     {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}}};
 
 struct OccupancyGridOptions {
-  /// Refuse maps whose bounding box needs more voxels than this (memory: ~2 bytes per voxel).
+  /// Refuse maps whose bounding box needs more voxels than this (memory: 2 bytes per voxel, 5
+  /// when the map has surface positions).
   std::size_t max_voxels = 600'000'000;
 };
 
@@ -78,11 +79,19 @@ class OccupancyGrid {
   /// Category id (histogram arg-max) of an occupied voxel; 255 unknown.
   [[nodiscard]] std::uint8_t category(std::size_t i) const { return category_[i]; }
   [[nodiscard]] const std::vector<std::uint8_t>& states() const { return state_; }
-  /// Overwrites one cell (the room envelope closes a scan in a copy). Keep the padding shell
-  /// non-occupied: the flood fills rely on it.
+  /// Where the surface lies in occupied cell i along `axis`, relative to the cell's centre, in
+  /// voxels (-1/2..1/2; VoxelAttributes::surfaceOffset); 0 where the map does not know it.
+  [[nodiscard]] double surfaceOffset(std::size_t i, int axis) const {
+    return surface_.empty()
+               ? 0.0
+               : surface_[i][axis] / static_cast<double>(map::VoxelAttributes::kSurfaceSteps);
+  }
+  /// Overwrites one cell (the room envelope closes a scan in a copy), with an unknown surface
+  /// position. Keep the padding shell non-occupied: the flood fills rely on it.
   void set(std::size_t i, State state, std::uint8_t category = kUnknownLabel) {
     state_[i] = state;
     category_[i] = state == kOccupied ? category : kUnknownLabel;
+    if (!surface_.empty()) surface_[i] = {};
   }
 
   /// Grows `reached` (0/1 per cell) from `seed` through cells with passable(i), 6-connected
@@ -124,6 +133,8 @@ class OccupancyGrid {
   double resolution_m_ = 0.0;
   std::vector<std::uint8_t> state_;
   std::vector<std::uint8_t> category_;
+  /// Per cell, VoxelAttributes::surface_offset (zero if unknown); empty if no cell has one.
+  std::vector<std::array<std::int8_t, 3>> surface_;
 };
 
 }  // namespace sonomap::acoustics

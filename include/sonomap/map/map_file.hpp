@@ -6,8 +6,10 @@
 //            u32 header CRC (of all header bytes before it)
 //   blocks : sorted by key; i32 bx, by, bz; u64[8] observed mask; f32 log-odds per observed voxel;
 //            u64[8] attribute mask; per attribute voxel u16 sum_r, sum_g, sum_b, u8 color_count,
-//            u8[9] histogram (version 1: u32 sums, u16 count, u16[9] histogram; still read and
-//            narrowed: the same mean color over at most 254 points, the histogram halved to fit)
+//            u8[9] histogram, i8[3] surface offset (1/254 voxel), u8 surface count (version 2:
+//            no surface fields, read as an unknown position, the voxel's centre; version 1: also
+//            u32 sums, u16 count, u16[9] histogram, still read and narrowed: the same mean color
+//            over at most 254 points, the histogram halved to fit)
 //   trailer: u32 payload CRC (of the block bytes), magic "SMAPEND\0"
 
 #include <filesystem>
@@ -17,7 +19,7 @@
 
 namespace sonomap::map {
 
-inline constexpr std::uint32_t kMapFileVersion = 2;  ///< written; versions 1 and 2 are read
+inline constexpr std::uint32_t kMapFileVersion = 3;  ///< written; versions 1 to 3 are read
 
 /// Writes the map atomically (temporary file + rename); the output is byte-identical for equal
 /// maps.

@@ -4,8 +4,10 @@
 // bit); color and material histogram only for voxels that were ever hit, so free space pays
 // nothing for them.
 
+#include <algorithm>
 #include <array>
 #include <bit>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -62,19 +64,29 @@ struct BlockMask {
   }
 };
 
-/// Color and material of a voxel that has been hit at least once: 16 bytes (32 before map file
-/// version 2), the largest layer after the log-odds. The sums and the count halve together when
-/// the count reaches 254 (even, so the mean is kept), so the color is the exact mean of up to 254
-/// points and then a mean that weights recent points more, as the histogram's halving does for
-/// labels.
+/// Color, material and surface position of a voxel that has been hit at least once: 20 bytes
+/// (16 in map file version 2, 32 in version 1), the largest layer after the log-odds. The sums and
+/// the count halve together when the count reaches 254 (even, so the mean is kept), so the color
+/// is the exact mean of up to 254 points and then a mean that weights recent points more, as the
+/// histogram's halving does for labels.
+///
+/// The surface position is where inside the voxel the surface lies (the mean of the points in it,
+/// or of a mesh's area in it), relative to the voxel's centre. The volume and area of a room
+/// depend on it: without it every surface sits in the middle of its voxel layer, up to half a
+/// voxel from where it is.
 struct VoxelAttributes {
   std::uint16_t sum_r = 0;  ///< sums of the point colors since the last halving (<= 255 x 254)
   std::uint16_t sum_g = 0;
   std::uint16_t sum_b = 0;
   std::uint8_t color_count = 0;  ///< points in the sums
   MaterialHistogram histogram;
+  /// Surface position - voxel centre per axis, in steps of 1/kSurfaceSteps voxel (-127..127 is
+  /// -1/2..1/2 voxel).
+  std::array<std::int8_t, 3> surface_offset{};
+  std::uint8_t surface_count = 0;  ///< points in that mean (halved like color_count); 0: unknown
 
   static constexpr std::uint8_t kMaxColorCount = 254;
+  static constexpr float kSurfaceSteps = 254.0f;
 
   /// Adds one point color: the voxel color is the running mean of all of them.
   void addColor(const Rgb8& c) {
@@ -97,8 +109,36 @@ struct VoxelAttributes {
             static_cast<std::uint8_t>((sum_g + n / 2) / n),
             static_cast<std::uint8_t>((sum_b + n / 2) / n)};
   }
+  /// Adds one surface point, given relative to the voxel's centre in voxel units (each in
+  /// [-1/2, 1/2]; clamped): the position is the running mean of the points, like the color.
+  void addSurfacePoint(float dx_voxels, float dy_voxels, float dz_voxels) {
+    if (surface_count >= kMaxColorCount)
+      surface_count = static_cast<std::uint8_t>(surface_count >> 1);
+    ++surface_count;
+    const float weight = 1.0f / static_cast<float>(surface_count);
+    const float d[3] = {dx_voxels, dy_voxels, dz_voxels};
+    for (int a = 0; a < 3; ++a) {
+      const float old_steps = surface_offset[a];
+      const float steps = std::clamp(d[a], -0.5f, 0.5f) * kSurfaceSteps;
+      surface_offset[a] = static_cast<std::int8_t>(
+          std::lrint(std::clamp(old_steps + (steps - old_steps) * weight, -127.0f, 127.0f)));
+    }
+  }
+  /// Sets the position outright (a mesh's exact centroid), in voxel units as above.
+  void setSurfaceOffset(double dx_voxels, double dy_voxels, double dz_voxels) {
+    const double d[3] = {dx_voxels, dy_voxels, dz_voxels};
+    for (int a = 0; a < 3; ++a) {
+      surface_offset[a] = static_cast<std::int8_t>(
+          std::lrint(std::clamp(d[a], -0.5, 0.5) * static_cast<double>(kSurfaceSteps)));
+    }
+    surface_count = 1;
+  }
+  /// Surface position - voxel centre along `axis`, in voxel units; 0 (the centre) when unknown.
+  [[nodiscard]] double surfaceOffset(int axis) const {
+    return surface_count == 0 ? 0.0 : surface_offset[axis] / static_cast<double>(kSurfaceSteps);
+  }
 };
-static_assert(sizeof(VoxelAttributes) == 16, "attributes are packed in 16 bytes");
+static_assert(sizeof(VoxelAttributes) == 20, "attributes are packed in 20 bytes");
 
 struct VoxelBlock {
   BlockMask observed;                       ///< voxels touched by any update

@@ -250,14 +250,11 @@ TEST(MeshImport, MeshTooLargeForTheResolutionIsRefusedFromItsBounds) {
   EXPECT_FALSE(voxelizeObj(seminarRoom(true), "closed_room.obj", scaled).ok());
 }
 
-// Issue 14 item 5.4, not fixed: the acceptance test for sub-voxel surfaces. A one-layer binary
-// voxelization measures every box side as a whole number of voxels (the surface runs through
-// the boundary voxels' centres), so a 2.99 m side at 5 cm reads 59 or 60 voxels depending on the
-// offset (-1.3 % or +0.3 %), whatever rule picks the voxels: V is -2.5 % to +0.6 %, S -1.5 % to
-// +0.4 %. The issue's 1 % needs the sub-voxel surface position stored in the map and used by
-// analyzeVolume / analyzeSurfaces (see docs/acoustics.md, Mesh import); what holds today, at
-// every offset, is the whole-voxel bound: each side within one voxel of the truth.
-TEST(MeshImport, BoxVolumeAndAreaStayWithinOneVoxelPerSideAtAnyGridOffset) {
+// Issue 14 item 5.4: the result does not depend on where the mesh sits on the grid. A one-layer
+// voxelization alone measures every box side as a whole number of voxels (a 2.99 m side at 5 cm
+// reads 59 or 60, V -2.5 % to +0.6 % over the offsets); the surface position each voxel keeps
+// (the mesh's centroid in it) puts every wall back where it is within its layer.
+TEST(MeshImport, BoxVolumeAndAreaWithinOnePercentAtAnyGridOffset) {
   const Eigen::Vector3d size(6.19, 8.59, 2.99);
   const double volume = size.prod(),
                area = 2 * (size.x() * size.y() + size.y() * size.z() + size.x() * size.z());
@@ -268,12 +265,8 @@ TEST(MeshImport, BoxVolumeAndAreaStayWithinOneVoxelPerSideAtAnyGridOffset) {
         objBox(o, o + size, {"concrete", "concrete", "concrete", "concrete", "linoleum", "plywood"},
                1),
         0.05, "offset_box.obj");
-    const Eigen::Vector3d big = size + Eigen::Vector3d::Constant(0.05);
-    const double volume_bound = big.prod() - volume;
-    const double area_bound =
-        2 * (big.x() * big.y() + big.y() * big.z() + big.x() * big.z()) - area;
-    EXPECT_NEAR(a.report.volume.volume_m3, volume, volume_bound);
-    EXPECT_NEAR(a.report.surface_area_m2, area, area_bound);
+    EXPECT_NEAR(a.report.volume.volume_m3, volume, 0.01 * volume);
+    EXPECT_NEAR(a.report.surface_area_m2, area, 0.01 * area);
   }
 }
 

@@ -15,7 +15,7 @@
 namespace sonomap::map {
 namespace {
 
-// Layout offsets of version 2 (include/sonomap/map/map_file.hpp).
+// Layout offsets of version 3 (include/sonomap/map/map_file.hpp).
 constexpr std::size_t kVersionAt = 8;
 constexpr std::size_t kResolutionAt = 16;
 constexpr std::size_t kBlockCountAt = 64;
@@ -73,10 +73,10 @@ TEST(BadMapFile, WrongVersion) {
   std::string bytes = twoBlockMap();
   poke<std::uint32_t>(bytes, kVersionAt, 7);
   EXPECT_EQ(errorOf(bytes),
-            "room.smap: unsupported map file version 7 (this build reads versions 1 to 2)");
+            "room.smap: unsupported map file version 7 (this build reads versions 1 to 3)");
   poke<std::uint32_t>(bytes, kVersionAt, 0);
   EXPECT_EQ(errorOf(bytes),
-            "room.smap: unsupported map file version 0 (this build reads versions 1 to 2)");
+            "room.smap: unsupported map file version 0 (this build reads versions 1 to 3)");
 }
 
 TEST(BadMapFile, HeaderChecksum) {
@@ -164,17 +164,64 @@ TEST(BadMapFile, ReadsVersion1) {
   EXPECT_EQ(view->attributes->histogram.count(1), 75);
   EXPECT_EQ(view->attributes->histogram.count(MaterialHistogram::kUnknownBin), 25);
   EXPECT_EQ(view->material(), 0);
-  // Written back, it is a version-2 file of the same map.
+  EXPECT_EQ(view->attributes->surface_count, 0);  // no surface position before version 3
+  // Written back, it is a version-3 file of the same map (20-byte attributes, not 32).
   const std::string rewritten = serializeMap(*map);
-  EXPECT_EQ(rewritten[kVersionAt], 2);
-  EXPECT_EQ(rewritten.size(), bytes.size() - 16);
+  EXPECT_EQ(rewritten[kVersionAt], 3);
+  EXPECT_EQ(rewritten.size(), bytes.size() - 12);
+}
+
+// A version-2 file (16-byte attributes, no surface position): read with the position unknown,
+// which the analysis takes as the voxel's centre.
+TEST(BadMapFile, ReadsVersion2) {
+  VoxelMap map;
+  map.setLogOdds({0, 0, 0}, 0.85f);
+  const Rgb8 red{200, 0, 0};
+  map.addObservation({0, 0, 0}, &red, 1);
+  const std::string v3 = serializeMap(map);
+  // v3's single block: key, mask, log-odds, mask, then the record; drop its 4 surface bytes.
+  const std::size_t record = kPayloadAt + 12 + 64 + 4 + 64;
+  std::string bytes = v3.substr(0, record + 16) + v3.substr(record + 20);
+  poke<std::uint32_t>(bytes, kVersionAt, 2);
+  fixChecksums(bytes);
+  auto read = deserializeMap(bytes, "v2.smap");
+  ASSERT_TRUE(read) << read.error().message;
+  const auto view = read->voxel({0, 0, 0});
+  ASSERT_TRUE(view && view->attributes);
+  EXPECT_EQ(view->color(), red);
+  EXPECT_EQ(view->material(), 1);
+  EXPECT_EQ(view->attributes->surface_count, 0);
+  EXPECT_EQ(view->attributes->surfaceOffset(2), 0.0);
+  EXPECT_EQ(serializeMap(*read), v3);
+}
+
+TEST(BadMapFile, InvalidSurfacePosition) {
+  VoxelMap map;
+  map.setLogOdds({0, 0, 0}, 0.85f);
+  map.attributesFor({0, 0, 0}).setSurfaceOffset(0.25, -0.5, 0.0);
+  const std::string good = serializeMap(map);
+  const std::size_t surface = kPayloadAt + 12 + 64 + 4 + 64 + 16;
+  ASSERT_EQ(static_cast<std::int8_t>(good[surface]), 64);  // 0.25 voxel in 1/254 steps, rounded
+  ASSERT_EQ(static_cast<std::int8_t>(good[surface + 1]), -127);
+  auto read = deserializeMap(good, "room.smap");
+  ASSERT_TRUE(read) << read.error().message;
+  EXPECT_NEAR(read->voxel({0, 0, 0})->attributes->surfaceOffset(0), 0.25, 0.5 / 254);
+  // -128 is outside -1/2..1/2 voxel; a position with no point behind it is corrupt.
+  std::string bytes = good;
+  poke<std::int8_t>(bytes, surface + 2, -128);
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes), fmt::format("room.smap: invalid surface position at byte {}", surface));
+  bytes = good;
+  poke<std::uint8_t>(bytes, surface + 3, 0);
+  fixChecksums(bytes);
+  EXPECT_EQ(errorOf(bytes), fmt::format("room.smap: invalid surface position at byte {}", surface));
 }
 
 TEST(BadMapFile, BlocksOutOfOrder) {
   std::string bytes = twoBlockMap();
   // Block keys (0,0,0) then (1,0,0); make the second equal to the first. The first block is
-  // key 12 + mask 64 + one log-odds 4 + mask 64 + one attribute record 16 = 160 bytes.
-  const std::size_t second = kPayloadAt + 160;
+  // key 12 + mask 64 + one log-odds 4 + mask 64 + one attribute record 20 = 164 bytes.
+  const std::size_t second = kPayloadAt + 164;
   ASSERT_EQ(bytes[second], 1);
   poke<std::int32_t>(bytes, second, 0);
   fixChecksums(bytes);
