@@ -303,9 +303,23 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
   VoxelKey attr_key{};
   VoxelBlock* attr_block = nullptr;
   VoxelAttributes* attributes = nullptr;
+  // The surface points of the current run of points in one voxel, summed relative to its centre
+  // (voxel units): one running-mean update per run, not per point.
   const auto inv_resolution_f = static_cast<float>(inv_resolution);
+  Eigen::Vector3f run_centre = Eigen::Vector3f::Zero(), run_sum = Eigen::Vector3f::Zero();
+  int run_points = 0;
+  auto flushSurface = [&] {
+    if (run_points > 0)
+      attributes->addSurfacePoints(run_sum.x(), run_sum.y(), run_sum.z(), run_points);
+    run_sum.setZero();
+    run_points = 0;
+  };
   auto addAttributes = [&](std::size_t i, const VoxelKey& key) {
     if (attributes == nullptr || key != attr_key) {
+      flushSurface();  // before attributesFor, which may move the run's attributes
+      run_centre = Eigen::Vector3f(static_cast<float>(key.x), static_cast<float>(key.y),
+                                   static_cast<float>(key.z)) +
+                   Eigen::Vector3f::Constant(0.5f);
       const VoxelKey block_key = blockKeyOf(key);
       if (block_key != attr_block_key) {
         attr_block_key = block_key;
@@ -315,10 +329,8 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
       attributes = &attr_block->attributesFor(localIndexOf(key));
       attr_key = key;
     }
-    const Eigen::Vector3f& p = points[i];
-    attributes->addSurfacePoint(p.x() * inv_resolution_f - static_cast<float>(key.x) - 0.5f,
-                                p.y() * inv_resolution_f - static_cast<float>(key.y) - 0.5f,
-                                p.z() * inv_resolution_f - static_cast<float>(key.z) - 0.5f);
+    run_sum += points[i] * inv_resolution_f - run_centre;
+    ++run_points;
     if (has_colors) attributes->addColor(cloud_W.colors[i]);
     if (has_categories) {
       attributes->histogram.add(cloud_W.categories[i],
@@ -517,6 +529,7 @@ ScanStats ScanIntegrator::integrate(VoxelMap& map, const Eigen::Vector3f& origin
       }
     }
   }  // pass 1 and 2
+  if (keep_hits) flushSurface();
 
   // Pass 3: free space along every ray, split over threads with private scratch.
   const std::span<const RayEnd> all_rays(rays_);

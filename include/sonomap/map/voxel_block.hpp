@@ -109,20 +109,30 @@ struct VoxelAttributes {
             static_cast<std::uint8_t>((sum_g + n / 2) / n),
             static_cast<std::uint8_t>((sum_b + n / 2) / n)};
   }
-  /// Adds one surface point, given relative to the voxel's centre in voxel units (each in
-  /// [-1/2, 1/2]; clamped): the position is the running mean of the points, like the color.
-  void addSurfacePoint(float dx_voxels, float dy_voxels, float dz_voxels) {
-    if (surface_count >= kMaxColorCount)
+  /// Adds `count` surface points given by the sums of their offsets from the voxel's centre, in
+  /// voxel units (each offset in [-1/2, 1/2]; the mean is clamped): the position is the running
+  /// mean of all points, halved like the color's count (one update per run of points, as a scan
+  /// delivers them, rather than one per point).
+  void addSurfacePoints(float sum_dx_voxels, float sum_dy_voxels, float sum_dz_voxels, int count) {
+    if (count <= 0) return;
+    const int k = std::min<int>(count, kMaxColorCount);
+    while (surface_count + k > kMaxColorCount)
       surface_count = static_cast<std::uint8_t>(surface_count >> 1);
-    ++surface_count;
-    const float weight = 1.0f / static_cast<float>(surface_count);
-    const float d[3] = {dx_voxels, dy_voxels, dz_voxels};
+    surface_count = static_cast<std::uint8_t>(surface_count + k);
+    const float weight = static_cast<float>(k) / static_cast<float>(surface_count);
+    const float inv_count = 1.0f / static_cast<float>(count);
+    const float sum[3] = {sum_dx_voxels, sum_dy_voxels, sum_dz_voxels};
     for (int a = 0; a < 3; ++a) {
       const float old_steps = surface_offset[a];
-      const float steps = std::clamp(d[a], -0.5f, 0.5f) * kSurfaceSteps;
-      surface_offset[a] = static_cast<std::int8_t>(
-          std::lrint(std::clamp(old_steps + (steps - old_steps) * weight, -127.0f, 127.0f)));
+      const float steps = std::clamp(sum[a] * inv_count, -0.5f, 0.5f) * kSurfaceSteps;
+      const float mean = old_steps + (steps - old_steps) * weight;  // within +-127
+      // Rounded half away from zero by truncation (lrint is a libm call here: a hot path).
+      surface_offset[a] = static_cast<std::int8_t>(mean + (mean >= 0.0f ? 0.5f : -0.5f));
     }
+  }
+  /// One surface point, relative to the voxel's centre in voxel units.
+  void addSurfacePoint(float dx_voxels, float dy_voxels, float dz_voxels) {
+    addSurfacePoints(dx_voxels, dy_voxels, dz_voxels, 1);
   }
   /// Sets the position outright (a mesh's exact centroid), in voxel units as above.
   void setSurfaceOffset(double dx_voxels, double dy_voxels, double dz_voxels) {

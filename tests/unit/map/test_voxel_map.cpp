@@ -204,6 +204,54 @@ TEST(VoxelAttributes, ColorCountSaturatesWithoutChangingTheMean) {
   EXPECT_LT(b.color().r, 200);
 }
 
+// Where the surface lies inside a voxel, for the volume and area analysis: the mean of the points
+// that fell in it, relative to the voxel's centre, in voxel units.
+TEST(VoxelMap, SurfacePositionIsTheMeanOfTheVoxelsPoints) {
+  VoxelMap m(MapOptions{0.1, {}});
+  // Voxel (5, 0, 0) spans x in [0.5, 0.6): points at 0.51, 0.52, 0.53 have mean 0.52, which is
+  // 0.2 - 0.5 = -0.3 voxel from the centre; y and z: mean 0.02 -> -0.3 too.
+  PointCloud c = cloudOf({{0.51f, 0.01f, 0.01f}, {0.52f, 0.02f, 0.02f}, {0.53f, 0.03f, 0.03f}});
+  c.colors = {{10, 20, 30}, {20, 40, 60}, {30, 60, 91}};
+  m.integrateScan({0.05f, 0.05f, 0.05f}, c);
+  const auto* a = m.voxel({5, 0, 0})->attributes;
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(a->surface_count, 3);
+  for (int axis = 0; axis < 3; ++axis) EXPECT_NEAR(a->surfaceOffset(axis), -0.3, 1.0 / 254);
+  // A voxel without points knows no position: the centre.
+  VoxelAttributes none;
+  EXPECT_EQ(none.surfaceOffset(0), 0.0);
+}
+
+TEST(VoxelAttributes, SurfacePositionIsARunningMeanThatSaturatesLikeTheColor) {
+  VoxelAttributes a;
+  for (int i = 0; i < 100000; ++i) a.addSurfacePoint(0.5f, -0.5f, 0.1f);
+  EXPECT_NEAR(a.surfaceOffset(0), 0.5, 1e-9);  // 127 steps
+  EXPECT_NEAR(a.surfaceOffset(1), -0.5, 1e-9);
+  EXPECT_NEAR(a.surfaceOffset(2), 0.1, 0.5 / 254);
+  EXPECT_GE(a.surface_count, 128);
+  EXPECT_LE(a.surface_count, VoxelAttributes::kMaxColorCount);
+  // Points on a plane at -0.2 spread evenly across the voxel: the mean is the plane.
+  VoxelAttributes b;
+  for (int i = 0; i < 600; ++i) {
+    const float t = static_cast<float>(i % 20) / 20.0f - 0.475f;
+    b.addSurfacePoint(t, 0.3f * t, -0.2f);
+  }
+  EXPECT_NEAR(b.surfaceOffset(2), -0.2, 0.5 / 254);
+  EXPECT_NEAR(b.surfaceOffset(0), 0.0, 0.03);
+  // Depth noise of +-0.3 voxel across the plane (Kinect at 3 m, 5 cm voxels) averages out.
+  VoxelAttributes noisy;
+  for (int i = 0; i < 1000; ++i) {
+    const float noise = 0.3f * static_cast<float>((i * 7) % 11 - 5) / 5.0f;
+    noisy.addSurfacePoint(0.0f, 0.0f, -0.1f + noise);
+  }
+  EXPECT_NEAR(noisy.surfaceOffset(2), -0.1, 0.02);
+  // Out-of-range input (a point a hair outside its voxel from rounding) is clamped.
+  VoxelAttributes c;
+  c.addSurfacePoint(0.7f, -3.0f, 0.0f);
+  EXPECT_EQ(c.surface_offset[0], 127);
+  EXPECT_EQ(c.surface_offset[1], -127);
+}
+
 TEST(MapOptions, ValidateRejectsBadValues) {
   EXPECT_TRUE(MapOptions{}.validate().ok());
   EXPECT_FALSE((MapOptions{0.0, {}}).validate().ok());
