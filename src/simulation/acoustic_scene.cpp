@@ -178,7 +178,11 @@ Expected<AcousticScene> AcousticScene::build(const map::VoxelMap& map,
     const bool inside = g.cellOfKey(surfaces.voxels[s].key, cell);
     (void)inside;  // every surface voxel comes from the grid
     cell_of_surface[s] = cell;
-    centers[s] = scene.cellCenter(cell);
+    // The surface's position in its voxel where the map knows it (else the centre): the planes,
+    // and the image sources mirrored in them, sit where the walls are.
+    centers[s] = scene.cellCenter(cell) + res * Eigen::Vector3d(g.surfaceOffset(cell, 0),
+                                                                g.surfaceOffset(cell, 1),
+                                                                g.surfaceOffset(cell, 2));
     scene.surface_of_cell_[cell] = static_cast<std::int32_t>(s);
     scene.surface_normals_.push_back(surfaces.voxels[s].normal);
   }
@@ -456,7 +460,9 @@ bool AcousticScene::segmentClear(const Eigen::Vector3d& a_W, const Eigen::Vector
   double travelled = 0.0;
   for (;;) {
     const GridHit h = trace(origin, dir, cell, length - travelled);
-    if (!h.hit) return !h.escaped;
+    // Leaving the grid only at the end is no obstacle: a surface at the outer face of the map's
+    // boundary layer (its position in the voxel) puts the end there.
+    if (!h.hit) return !h.escaped || h.distance_m >= length - travelled - 1e-9 * res;
     travelled += h.distance_m;
     if (!passable(h.cell, travelled)) return false;
     origin = a_W + travelled * dir;

@@ -105,10 +105,9 @@ struct Tracer {
     std::size_t cell = source_cell;
     BandValues energy;
     energy.fill(ray_energy);
-    double path_m = 0.0;            // path length so far, with the half voxels
+    double path_m = 0.0;            // path length so far, with the ways into the surfaces
     double last_reflection_m = -1;  // path at the previous reflection (free paths)
     bool specular_only = true;
-    const double half_res = 0.5 * scene.resolution_m();
     for (int order = 0; order <= options.max_reflections; ++order) {
       const GridHit hit = scene.trace(origin, dir, cell, max_path_m - path_m);
       if (!(specular_only && order <= options.skip_specular_order))
@@ -141,15 +140,16 @@ struct Tracer {
       // into the wall.
       if (out_dir[hit.axis] * hit.step >= 0) out_dir[hit.axis] = -out_dir[hit.axis];
       out_dir.normalize();
-      // The surface lies half a voxel behind the face (acoustic_scene.hpp): the way there and
-      // back, at the incoming and outgoing angles.
-      path_m += hit.distance_m + half_res * cos_in;
+      // The surface lies behind the face (acoustic_scene.hpp): the way there and back, at the
+      // incoming and outgoing angles (2 d cos of a plane d further away).
+      const double depth_m = scene.surfaceDepth_m(hit.cell, hit.axis, hit.step);
+      path_m += hit.distance_m + depth_m * cos_in;
       if (last_reflection_m >= 0) {
         out.free_path_m += path_m - last_reflection_m;
         ++out.free_paths;
       }
       last_reflection_m = path_m;
-      path_m += half_res * std::abs(out_dir[hit.axis]);
+      path_m += depth_m * std::abs(out_dir[hit.axis]);
       if (path_m >= max_path_m || largest <= 1e-15 * ray_energy) return;
       // Start just on the air side of the face, in the cell the ray came from.
       origin = point;

@@ -45,10 +45,11 @@ Expected<std::vector<PathSegment>> traceReflectionPath(const AcousticScene& scen
       s.escaped = hit.escaped;
     } else {
       // Reflect on the surface, which lies behind the face (acoustic_scene.hpp): on the cell's
-      // plane if the ray reflects about it, else half a voxel behind the face.
+      // plane if the ray reflects about it, else at the cell's surface depth behind the face.
       const Eigen::Vector3d face_point = trace_from + hit.distance_m * dir;
       const Eigen::Vector3d n = scene.reflectionNormal(hit.cell, hit.axis, hit.step);
-      double behind = 0.5 * scene.resolution_m() / std::max(1e-6, std::abs(dir[hit.axis]));
+      double behind = scene.surfaceDepth_m(hit.cell, hit.axis, hit.step) /
+                      std::max(1e-6, std::abs(dir[hit.axis]));
       const std::int32_t plane = scene.planeOf(hit.cell);
       if (plane >= 0) {
         const ScenePlane& p = scene.planes()[static_cast<std::size_t>(plane)];

@@ -52,8 +52,11 @@ assert first["order"] == 0 and abs(first["distance_m"] - math.dist(src, rcv)) < 
 orders = [e["order"] for e in p["early_reflections"]]
 assert orders.count(1) == 6 and orders.count(2) == 18 and orders.count(3) == 38, orders
 floor = [e for e in p["early_reflections"] if e["order"] == 1 and e["materials"] == ["linoleum"]]
-# The floor voxels lie on z = 0 (the face) to 0.05: its plane within half a voxel of the face.
-assert len(floor) == 1 and abs(floor[0]["image_source"][2] - (-1.4)) <= 0.05 + 1e-9, floor
+# The floor voxels lie on z = 0 (the face) to 0.05 and keep the face's position: the image source
+# is where the box's is.
+assert len(floor) == 1 and abs(floor[0]["image_source"][2] - (-1.4)) <= 1e-6, floor
+ceiling = [e for e in p["early_reflections"] if e["order"] == 1 and e["materials"] == ["plywood"]]
+assert len(ceiling) == 1 and abs(ceiling[0]["image_source"][2] - 4.6) <= 1e-6, ceiling
 img = floor[0]["image_source"]
 d = math.dist(rcv, img)
 assert all(abs(a - (i - r) / d) < 1e-9 for a, i, r in zip(floor[0]["arrival_direction"], img, rcv))
@@ -87,7 +90,8 @@ check "several sources and receivers: every pair" python3 -c "
 import json; j = json.loads(open('$tmp/c.json').read().strip().splitlines()[-1])
 assert [(p['source'], p['receiver']) for p in j['pairs']] == [(0, 0), (0, 1), (1, 0), (1, 1)]"
 
-# trace: a ray from a microphone along +x reflects on the x walls (voxel centres of their layers).
+# trace: a ray from a microphone along +x reflects on the x walls, where the mesh's faces are (the
+# voxels keep the mesh's position within them: x = 4 and x = 0, not their layers' centres).
 "$sonomap" trace "$tmp/box.obj" --from 1.2,1.5,1.4 --direction 0,0 --bounces 2 --no-air --json \
   >"$tmp/t.json" 2>/dev/null
 check "trace follows the ray wall to wall with the energy left" python3 - "$tmp/t.json" <<'PY'
@@ -96,9 +100,9 @@ j = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
 s = j["segments"]
 assert len(s) == 3 and all(x["reflects"] for x in s), s
 ends = [x["end"][0] for x in s]
-assert abs(ends[0] - 4.025) < 1e-9 and abs(ends[1] - 0.025) < 1e-9 and abs(ends[2] - 4.025) < 1e-9, ends
+assert abs(ends[0] - 4.0) < 1e-9 and abs(ends[1] - 0.0) < 1e-9 and abs(ends[2] - 4.0) < 1e-9, ends
 assert all(abs(x["end"][1] - 1.5) < 1e-9 and abs(x["end"][2] - 1.4) < 1e-9 for x in s)
-assert s[0]["material"] == "wood" and abs(s[1]["distance_m"] - (2.825 + 4.0)) < 1e-9
+assert s[0]["material"] == "wood" and abs(s[1]["distance_m"] - (2.8 + 4.0)) < 1e-9
 assert s[2]["energy"][3] < s[1]["energy"][3] < s[0]["energy"][3] < 1
 PY
 check "trace: a malformed direction" expect_error "--direction '30': expected az,el in degrees" \

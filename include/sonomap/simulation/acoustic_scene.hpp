@@ -3,12 +3,15 @@
 // is air), each surface voxel with its material's absorption and scattering and a reflection
 // normal, and the planes the surface voxels form (for image sources).
 //
-// The surface passes through the middle of the occupied boundary layer, as in the acoustic
-// analysis (acoustics/surface_analysis.hpp): a voxel face is half a voxel in front of it. Image
-// sources reflect on planes through the voxel centres; rays reflect at the faces (so they never
-// run inside a wall) and add the half voxel in and out to their path (ray_tracing.cpp), so that
-// their free paths are those of the room the analysis measures.
+// The surface lies where the map puts it within the occupied boundary layer, as in the acoustic
+// analysis (acoustics/surface_analysis.hpp): at each voxel's surface position, or in the middle
+// of the voxel where the map does not know it (a voxel face is then half a voxel in front of it).
+// Image sources reflect on planes fitted through those positions; rays reflect at the faces (so
+// they never run inside a wall) and add the way from the face to the surface, in and out, to
+// their path (ray_tracing.cpp), so that their free paths are those of the room the analysis
+// measures.
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -109,6 +112,12 @@ class AcousticScene {
   /// The cell holding p_W; false outside the grid.
   [[nodiscard]] bool cellOfPoint(const Eigen::Vector3d& p_W, std::size_t& cell) const;
   [[nodiscard]] Eigen::Vector3d cellCenter(std::size_t cell) const;
+  /// Depth of occupied `cell`'s surface behind the face a ray moving along `axis` in direction
+  /// `step` (+-1) enters through, along that axis (0 to one voxel; half a voxel where unknown).
+  [[nodiscard]] double surfaceDepth_m(std::size_t cell, int axis, int step) const {
+    const double res = grid_.resolution_m();
+    return std::clamp(res * (0.5 + step * grid_.surfaceOffset(cell, axis)), 0.0, res);
+  }
   /// Traces from origin_W (inside `start_cell`, or on its boundary) along the unit direction
   /// `dir` to the first occupied cell, at most max_distance_m. The start cell is not tested.
   [[nodiscard]] GridHit trace(const Eigen::Vector3d& origin_W, const Eigen::Vector3d& dir,
